@@ -1,0 +1,265 @@
+"""The event-driven simulator against closed forms, invariants and its own tolerance."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+from scipy.linalg import expm
+from scipy.optimize import brentq
+
+from stickslip.model import NOMINAL, ExtendedStribeck
+from stickslip.simulate import State, VoltageSchedule, simulate
+
+RTOL = 1e-9
+
+
+def _linear_solution(A, B, x0, schedule, t):
+    """x' = A x + B u(t) with piecewise-constant u, exactly, by the augmented matrix exponential."""
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = A
+    M[:n, n] = B
+    out = np.empty((t.size, n))
+    x, t_prev = np.asarray(x0, float), t[0]
+    times = list(schedule.times[1:]) + [np.inf]
+    k = 0
+    for i, ti in enumerate(t):
+        while times[k] <= ti:  # propagate to the voltage step, then switch u
+            x = (expm(M * (times[k] - t_prev)) @ np.append(x, schedule.values[k]))[:n]
+            t_prev = times[k]
+            k += 1
+        out[i] = (expm(M * (ti - t_prev)) @ np.append(x, schedule.values[k]))[:n]
+        x, t_prev = out[i], ti
+    return out
+
+
+def test_viscous_only_is_linear_and_matches_matrix_exponential():
+    # No dry friction and symmetric viscous friction: (1) is linear in [alpha, w_u, w_l, theta_u].
+    p = NOMINAL.replace(T_su=0.0, dT_su=0.0, db_u=0.0, T_sl=0.0, T_cl=0.0, b_l=0.05, c_theta=0.01)
+    J_u, J_A, k, c, b_u, b_l = p.J_u, p.J_A, p.k_theta, p.c_theta, p.b_u, p.b_l
+    A = np.array([
+        [0.0, -1.0, 1.0, 0.0],
+        [k / J_u, -(b_u + c) / J_u, c / J_u, 0.0],
+        [-k / J_A, c / J_A, -(b_l + c) / J_A, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+    ])
+    B = np.array([0.0, p.k_m / J_u, 0.0, 0.0])
+    # Velocities change sign (the voltage reverses), so the mode logic is exercised too.
+    schedule = VoltageSchedule.steps([0.0, 7.0, 15.0], [1.5, -2.0, 0.3])
+    x0 = State(alpha=0.5, omega_u=-1.0, omega_l=2.0, theta_u=0.1)
+    t = np.linspace(0.0, 30.0, 301)
+    res = simulate(p, schedule, t, initial=x0, rtol=RTOL, atol=1e-12)
+    assert res.success
+    exact = _linear_solution(A, B, [0.5, -1.0, 2.0, 0.1], schedule, t)
+    got = np.column_stack([res.alpha, res.omega_u, res.omega_l, res.theta_u])
+    assert_allclose(got, exact, rtol=0, atol=1e-7 * np.abs(exact).max())
+    assert set(res.mode_l) == {-1, 1} and not (res.mode_l == 0).any()
+
+
+def test_lower_stick_phase_is_linear_and_break_away_time_is_exact():
+    # From rest at u_c = 1 V the lower disc sticks while the upper disc winds the string:
+    # J_u w_u' = k_m u_c - k_theta theta_u - T_cu(0+) - (b_u + db_u) w_u, theta_l = 0.
+    p = NOMINAL
+    u_c = 1.0
+    A = np.array([[0.0, 1.0], [-p.k_theta / p.J_u, -(p.b_u + p.db_u) / p.J_u]])
+    B = np.array([0.0, (p.k_m * u_c - (p.T_su + p.dT_su)) / p.J_u])
+    one = VoltageSchedule.constant(1.0)
+
+    def closed_form(t):
+        return _linear_solution(A, B, [0.0, 0.0], one, np.atleast_1d(t))
+
+    # Break-away: the string torque k_theta |alpha| = k_theta theta_u reaches T_sl (eq. 2).
+    t_break = brentq(lambda t: p.k_theta * closed_form([0.0, t])[-1, 0] - p.T_sl, 0.1, 20.0,
+                     xtol=1e-14)
+    t = np.linspace(0.0, t_break * 0.999, 200)
+    res = simulate(p, u_c, np.append(t, t_break + 1.0), rtol=RTOL, atol=1e-12)
+    exact = closed_form(t)
+    assert_allclose(res.theta_u[:-1], exact[:, 0], rtol=1e-8, atol=1e-10)
+    assert_allclose(res.omega_u[:-1], exact[:, 1], rtol=1e-8, atol=1e-10)
+    assert (res.omega_l[:-1] == 0.0).all() and (res.mode_l[:-1] == 0).all()
+    first = res.switches.iloc[0]
+    assert (first.disc, first.from_mode, first.to_mode) == ("lower", 0, 1)
+    assert first.t == pytest.approx(t_break, rel=1e-9)
+
+
+def _energy_residual(res):
+    stored = res.stored_energy - res.stored_energy[0]
+    return (res.work_motor - res.work_dissipated - stored)[-1] / res.work_motor[-1]
+
+
+def test_energy_balance_over_a_stick_slip_run():
+    t = np.linspace(0.0, 200.0, 20001)
+    res = simulate(NOMINAL, 1.0, t, rtol=RTOL)
+    assert res.success
+    assert (res.switches.disc == "lower").sum() > 40  # it is a stick-slip limit cycle
+    assert abs(_energy_residual(res)) < 1e-6
+    # The motor's work, independently by quadrature of k_m u omega_u over the samples.
+    w_motor = np.trapezoid(NOMINAL.k_m * res.u * res.omega_u, t)
+    assert w_motor == pytest.approx(res.work_motor[-1], rel=1e-5)
+
+
+def test_energy_balance_with_reversals_and_string_damping():
+    p = NOMINAL.replace(c_theta=0.02)
+    schedule = VoltageSchedule.steps([0.0, 40.0, 80.0], [1.2, -1.0, 0.05])
+    res = simulate(p, schedule, np.linspace(0.0, 120.0, 1201), rtol=RTOL)
+    assert res.success
+    # Every mode of both discs occurs: slip both ways and stick.
+    assert set(res.mode_u) == {-1, 0, 1} and set(res.mode_l) == {-1, 0, 1}
+    assert abs(_energy_residual(res)) < 1e-6
+
+
+@settings(max_examples=15, deadline=None)
+@given(u_c=st.floats(0.05, 6.0), omega0=st.floats(-3.0, 8.0))
+def test_energy_balance_property(u_c, omega0):
+    res = simulate(NOMINAL, u_c, np.linspace(0.0, 60.0, 61),
+                   initial=State(alpha=-0.5, omega_u=omega0, omega_l=omega0), rtol=RTOL)
+    assert res.success
+    if abs(res.work_motor[-1]) > 1e-3:
+        assert abs(_energy_residual(res)) < 1e-6
+
+
+def _equilibrium_set(p, u_c):
+    """alpha_min, alpha_max of eq. (9)."""
+    alpha_min = max((-p.k_m * u_c - (p.T_su - p.dT_su)) / p.k_theta, -p.T_sl / p.k_theta)
+    alpha_max = min((-p.k_m * u_c + (p.T_su + p.dT_su)) / p.k_theta, p.T_sl / p.k_theta)
+    return alpha_min, alpha_max
+
+
+def test_upper_disc_sticks_when_the_voltage_drops_and_rests_in_the_equilibrium_set():
+    # Dry friction stops the upper disc in finite time once the motor torque is gone; both discs
+    # then rest with alpha in the equilibrium set of eqs. (8)-(9) for u_c = 0.
+    schedule = VoltageSchedule.steps([0.0, 20.0], [1.0, 0.0])
+    res = simulate(NOMINAL, schedule, np.linspace(0.0, 60.0, 601), rtol=RTOL)
+    fs = res.final_state
+    assert (fs.mode_u, fs.mode_l, fs.omega_u, fs.omega_l) == (0, 0, 0.0, 0.0)
+    alpha_min, alpha_max = _equilibrium_set(NOMINAL, 0.0)
+    assert alpha_min <= fs.alpha <= alpha_max
+    upper = res.switches[res.switches.disc == "upper"]
+    assert (upper.from_mode.iloc[-1], upper.to_mode.iloc[-1]) == (1, 0)
+    assert upper.t.iloc[-1] > 20.0
+
+
+def test_creeping_approach_to_the_equilibrium_set_below_u_E():
+    # Below u_E the overdamped upper disc creeps towards the boundary alpha_max of the
+    # equilibrium set (no finite-time stop: the viscous term dominates near rest).
+    u_c = 0.12
+    res = simulate(NOMINAL, u_c, np.linspace(0.0, 600.0, 121), rtol=RTOL)  # 19 time constants
+    alpha_min, alpha_max = _equilibrium_set(NOMINAL, u_c)
+    assert res.final_state.mode_l == 0 and (res.mode_l == 0).all()
+    assert res.final_state.alpha == pytest.approx(alpha_max, abs=1e-6)
+    assert alpha_min <= res.final_state.alpha
+
+
+def _steady_state_figures(rtol):
+    t = np.arange(0.0, 200.0, 1e-3)
+    res = simulate(NOMINAL, 1.0, t, rtol=rtol, atol=rtol * 1e-3)
+    sw = res.switches[(res.switches.disc == "lower") & (res.switches.from_mode == 0)]
+    periods = np.diff(sw.t.to_numpy())[-5:]
+    late = t > 150.0
+    return periods, res.omega_l[late].max(), res.omega_u[late].max(), res.omega_u[late].min()
+
+
+def test_halving_the_tolerances_changes_extrema_and_periods_by_less_than_1e_6():
+    coarse = _steady_state_figures(RTOL)
+    fine = _steady_state_figures(RTOL / 2)
+    for a, b in zip(coarse, fine, strict=True):
+        assert_allclose(a, b, rtol=1e-6)
+
+
+def test_kernel_agrees_with_the_solve_ivp_reference():
+    t = np.linspace(0.0, 60.0, 601)
+    schedule = VoltageSchedule.steps([0.0, 30.0], [1.0, 2.5])
+    fast = simulate(NOMINAL, schedule, t, rtol=RTOL)
+    ref = simulate(NOMINAL, schedule, t, rtol=RTOL, method="solve_ivp")
+    assert len(fast.switches) == len(ref.switches) > 5
+    assert_allclose(fast.switches.t, ref.switches.t, rtol=1e-8)
+    assert_allclose(fast.omega_l, ref.omega_l, atol=1e-6)
+    assert (fast.mode_l == ref.mode_l).all()
+
+
+def test_cost_is_bounded():
+    # The benchmark case: 200 s at 1 V, rtol 1e-9 (bound the work, not the time).
+    res = simulate(NOMINAL, 1.0, np.array([0.0, 200.0]), rtol=RTOL)
+    assert res.n_rhs < 40_000 and res.n_steps < 3_000
+
+
+def test_modes_at_samples_agree_with_the_switch_list():
+    t = np.linspace(0.0, 40.0, 4001)
+    res = simulate(NOMINAL, 1.0, t)
+    sw = res.switches[res.switches.disc == "lower"]
+    expected = np.zeros(t.size, dtype=int)
+    for t_s, to in zip(sw.t, sw.to_mode, strict=True):
+        expected[t > t_s] = to
+    assert (res.mode_l == expected).all()
+    assert (res.omega_l[res.mode_l == 0] == 0.0).all()
+
+
+def test_sample_times_are_respected_and_dense():
+    t = np.sort(np.random.default_rng(1).uniform(0.0, 20.0, 500))
+    res = simulate(NOMINAL, 1.0, t, t0=0.0)
+    dense = simulate(NOMINAL, 1.0, np.concatenate([[0.0], t]))
+    assert_allclose(res.omega_l, dense.omega_l[1:], atol=1e-9)
+    assert np.isfinite(res.omega_l).all()
+
+
+def test_inconsistent_initial_mode_is_rejected():
+    with pytest.raises(ValueError, match="upper disc cannot be in mode 0"):
+        simulate(NOMINAL, 1.0, [0.0, 1.0], initial=State(mode_u=0))
+
+
+def test_bad_inputs_are_rejected():
+    with pytest.raises(ValueError, match="sorted"):
+        simulate(NOMINAL, 1.0, [1.0, 0.0])
+    with pytest.raises(ValueError, match="strictly"):
+        VoltageSchedule.steps([0.0, 0.0], [1.0, 2.0])
+
+
+# -- friction laws with internal states (ExtendedStribeck) ------------------------------------
+def _lower_breakaways(res):
+    sw = res.switches
+    return sw[(sw.disc == "lower") & (sw.from_mode == 0)].t.to_numpy()
+
+
+def test_extended_law_with_effects_off_is_the_paper_law():
+    t = np.linspace(0.0, 60.0, 601)
+    plain = simulate(NOMINAL, 1.0, t)
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction)
+    extended = simulate(NOMINAL, 1.0, t, lower=law)
+    assert_allclose(_lower_breakaways(extended), _lower_breakaways(plain), rtol=1e-9)
+    assert_allclose(extended.omega_l, plain.omega_l, atol=1e-7)
+    assert extended.z.shape == (t.size, 3) and (extended.z[:, :2] == 0.0).all()
+
+
+@pytest.mark.parametrize("effect", [
+    {"ripple": 0.15, "ripple_phase": 0.3},
+    {"memory_tau": 0.2},
+    {"dwell_gain": 0.05, "dwell_tau": 2.0},
+    {"thermal_beta": 0.05, "thermal_C": 20.0, "thermal_h": 0.02},
+])
+def test_each_effect_changes_the_cycle_and_keeps_the_energy_balance(effect):
+    t = np.linspace(0.0, 80.0, 801)
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, **effect)
+    res = simulate(NOMINAL, 1.0, t, lower=law, rtol=RTOL)
+    assert res.success
+    assert abs(_energy_residual(res)) < 1e-6
+    plain = _lower_breakaways(simulate(NOMINAL, 1.0, t))
+    got = _lower_breakaways(res)
+    n = min(plain.size, got.size)
+    assert n > 5 and np.abs(got[:n] - plain[:n]).max() > 1e-3
+
+
+def test_dwell_stiction_raises_the_break_away_torque():
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, dwell_gain=0.05, dwell_tau=1.0)
+    res = simulate(NOMINAL, 1.0, np.linspace(0.0, 30.0, 3001), lower=law)
+    first = res.switches[(res.switches.disc == "lower") & (res.switches.from_mode == 0)].t.iloc[0]
+    k = np.searchsorted(res.t, first)
+    # At break-away the string torque equals the grown static level T_sl + z_d > T_sl.
+    assert NOMINAL.k_theta * abs(res.alpha[k]) > NOMINAL.T_sl + 0.03
+
+
+def test_thermal_state_integrates_the_lower_friction_power():
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, thermal_beta=0.02, thermal_C=10.0)
+    res = simulate(NOMINAL, 1.0, np.linspace(0.0, 60.0, 61), lower=law)
+    heat = law.thermal_C * res.z[-1, 2]  # no heat loss: C dTheta = lower friction work
+    assert 0.0 < heat < res.work_dissipated[-1]
