@@ -6,7 +6,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 CORES ?= 2
 
-.PHONY: install report test bench lint clean
+.PHONY: install report test bench lint clean data data-check
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,17 @@ test: install
 
 bench: install
 	$(BIN)/python benchmarks/bench_simulate.py
+
+# Regenerate the shipped synthetic dataset (data/raw, data/truth) from its specification.
+data: install
+	$(BIN)/python -m stickslip.rig data/virtual_setup.yaml --out data/raw --truth data/truth
+
+# Regenerate into a temporary folder and compare byte for byte with the shipped data.
+data-check: install
+	@tmp=$$(mktemp -d) && $(BIN)/python -m stickslip.rig data/virtual_setup.yaml \
+	  --out $$tmp/raw --truth $$tmp/truth >/dev/null && \
+	  diff -r --exclude=README.md data/raw $$tmp/raw && diff -r data/truth $$tmp/truth && \
+	  echo "data/raw and data/truth regenerate byte for byte"; rc=$$?; rm -rf $$tmp; exit $$rc
 
 lint: install
 	$(BIN)/ruff check src tests benchmarks workflow/scripts

@@ -1,0 +1,7 @@
+id: F20.5N_25-30C
+normal_force_N: 20.5
+temperature_C: [25.0, 30.0]
+lubricant: ondina oil 68
+known:
+  k_m: 4.3228
+notes: ''

@@ -1,0 +1,1470 @@
+"""Measured logs of the drill-string set-up: the on-disk format, its loader and its writers.
+
+One *condition* (a normal force at the brake, a temperature band, a lubricant; Mihajlovic et
+al. 2006, sections 2 and 5.2) is one folder ``data/raw/<condition>/`` holding
+
+- ``condition.yaml``: ``id``, ``normal_force_N``, ``temperature_C: [low, high]``,
+  ``lubricant``, ``known`` (parameters fixed by other means, e.g. ``k_m``), optional ``notes``;
+- ``runs.csv``: one row per run, in the order in which the runs were recorded, with columns
+  ``run, file, purpose, u_c, start`` (and optionally ``started_at``);
+- one CSV file per run (``.csv`` or ``.csv.gz``) with columns ``t`` [s], ``u`` [V],
+  ``theta_u`` [rad], ``theta_l`` [rad].
+
+The user-facing description is ``docs/data-format.md``; this module is its executable form.
+
+:func:`load_condition` validates *everything* before anything is computed, collects every
+problem it finds in a condition and raises one :class:`LogFormatError` listing them all
+(numbered, each naming the file, the row / ``t`` value / key, what is wrong and what is
+expected), so that a user can fix a folder in one pass. Thresholds of the plausibility checks
+(gaps, wrapped angles, degrees, the final voltage, minimum length) are fields of
+:class:`LoaderSettings`, so that the workflow's config can pass them as one mapping.
+
+:func:`write_run_csv` and :func:`write_condition` write the format with deterministic bytes
+(fixed float formatting; gzip with ``mtime=0`` and no file name in the header), so a virtual
+set-up can produce data that the loader reads back.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import gzip
+import io
+import math
+import re
+import zlib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+import yaml
+from scipy.ndimage import median_filter
+
+from stickslip.model import UNITS
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = [
+    "CONDITION_FILE",
+    "LOG_COLUMNS",
+    "MANIFEST_COLUMNS",
+    "MANIFEST_FILE",
+    "PURPOSES",
+    "STARTS",
+    "Condition",
+    "ConditionInfo",
+    "LoaderSettings",
+    "LogFormatError",
+    "Problem",
+    "Run",
+    "discover_conditions",
+    "load_condition",
+    "write_condition",
+    "write_run_csv",
+]
+
+CONDITION_FILE = "condition.yaml"
+MANIFEST_FILE = "runs.csv"
+#: Required columns of ``runs.csv``; ``started_at`` is optional, further columns are kept.
+MANIFEST_COLUMNS: tuple[str, ...] = ("run", "file", "purpose", "u_c", "start")
+#: Required columns of a run's log; further numeric columns are kept in ``Run.channels``.
+LOG_COLUMNS: tuple[str, ...] = ("t", "u", "theta_u", "theta_l")
+PURPOSES: tuple[str, ...] = ("identification", "steady_state")
+STARTS: tuple[str, ...] = ("rest", "spun_up")
+LOG_SUFFIXES: tuple[str, ...] = (".csv", ".csv.gz")
+REQUIRED_KEYS: tuple[str, ...] = ("id", "normal_force_N", "temperature_C", "lubricant", "known")
+
+#: Parameters of ``known`` that do not carry the common torque/inertia scale (eq. 1 is
+#: invariant under multiplying all torques and inertias by one factor; these two are not).
+_SCALE_FREE = frozenset({"omega_sl", "delta_sl"})
+#: ``known`` parameters that must be > 0 (as in :class:`stickslip.model.Parameters`).
+_POSITIVE = frozenset({"J_u", "J_A", "k_theta", "k_m", "omega_sl", "delta_sl"})
+_ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_MAX_LISTED = 5  # rows quoted per problem before "... and N more"
+_TWO_PI = 2.0 * math.pi
+#: Largest deviation of an increment from a whole number of quanta, in quanta (degree check).
+_QUANTUM_TOLERANCE = 5e-4
+#: Samples in the running median of u used to recognise a spin-up (odd).
+_SPIN_UP_MEDIAN = 11
+
+
+# -- errors --------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class Problem:
+    """One problem found in a condition folder.
+
+    ``file`` is the offending file's path, ``where`` the row (``"row 3"``, ``"row 17
+    (t=0.016 s)"``), key (``"key 'id'"``) or column, or ``None`` for the file as a whole;
+    ``what`` says what is wrong and what is expected.
+    """
+
+    file: str
+    where: str | None
+    what: str
+
+    def __str__(self) -> str:
+        return (
+            f"{self.file}: {self.where}: {self.what}" if self.where else f"{self.file}: {self.what}"
+        )
+
+
+class LogFormatError(ValueError):
+    """A condition folder does not follow the format (see ``docs/data-format.md``).
+
+    The message lists every problem found, numbered; :attr:`problems` holds them as
+    :class:`Problem` objects and :attr:`folder` the condition folder.
+    """
+
+    def __init__(self, folder: str | Path, problems: Iterable[Problem]) -> None:
+        self.folder = str(folder)
+        self.problems: tuple[Problem, ...] = tuple(problems)
+        n = len(self.problems)
+        lines = [
+            f"condition folder {self.folder!r} does not follow the data format: {n} "
+            f"problem{'s' if n != 1 else ''} (fix all, then rerun):"
+        ]
+        lines += [f"  {i}. {p}" for i, p in enumerate(self.problems, start=1)]
+        lines.append("The format is described in docs/data-format.md.")
+        super().__init__("\n".join(lines))
+
+    def __reduce__(self) -> tuple[Any, ...]:  # keep picklable despite the custom __init__
+        return (self.__class__, (self.folder, self.problems))
+
+
+# -- settings ------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class LoaderSettings:
+    """Thresholds of the loader's checks (one mapping in config: ``LoaderSettings.from_mapping``).
+
+    Attributes
+    ----------
+    u_range : tuple of float
+        ``(u_min, u_max)`` [V], the amplifier's input range; every ``u`` sample and every
+        ``u_c`` must lie inside (inclusive). Required: it belongs to the set-up, not the format.
+    gap_factor : float
+        A sampling interval longer than ``gap_factor`` times the run's median interval is a gap
+        (lost samples) [-]. Default 5: jitter and single dropped samples (2x) pass, a stall of
+        the logger does not.
+    min_duration_s : float
+        Shortest accepted run [s] (``t[-1] - t[0]``). Default 1 s: catches empty and truncated
+        files; a steady state needs far more, which is the analysis's business.
+    min_samples : int
+        Fewest accepted samples in a run. Default 100.
+    u_c_tolerance : float
+        Largest accepted difference [V] between a steady_state run's final voltage (median of
+        ``u`` over the last ``final_fraction`` of its duration) and its ``u_c`` in
+        ``runs.csv``; also the margin above ``|u_c|`` that counts as a spin-up voltage.
+        Default 0.02 V: ``u`` is the commanded input, so it is exact up to DAC quantisation
+        (12 bit over +-10 V is 5 mV) and formatting.
+    final_fraction : float
+        Fraction (0, 1] of a run's duration, at its end, over which the final voltage is taken.
+    omega_max_plausible : float
+        Largest plausible angular speed [rad/s] of either disc. Default 100 rad/s, about three
+        times the fastest legitimate runs (~30 rad/s); angles in degrees exceed it as soon as
+        the disc turns faster than 100 * pi/180 = 1.75 rad/s.
+    speed_window_s : float
+        Window [s] over which speeds are estimated for the degrees check (at least one sample
+        interval). Default 0.02 s: a 1000 counts/rev encoder then adds at most
+        2 pi/1000/0.02 = 0.3 rad/s of quantisation error, at any sample rate.
+    check_degree_quantum : bool
+        Also flag angles whose increments are multiples of 360/N degrees for an integer N while
+        2 pi/N is not a whole number of counts (see ``docs/data-format.md``).
+    """
+
+    u_range: tuple[float, float]
+    gap_factor: float = 5.0
+    min_duration_s: float = 1.0
+    min_samples: int = 100
+    u_c_tolerance: float = 0.02
+    final_fraction: float = 0.1
+    omega_max_plausible: float = 100.0
+    speed_window_s: float = 0.02
+    check_degree_quantum: bool = True
+
+    def __post_init__(self) -> None:
+        try:
+            lo, hi = (float(v) for v in self.u_range)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"loader setting 'u_range' must be a pair [u_min, u_max] in V, got {self.u_range!r}"
+            ) from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(
+                f"loader setting 'u_range' must be finite with u_min < u_max, got [{lo}, {hi}]"
+            )
+        object.__setattr__(self, "u_range", (lo, hi))
+        checks = {
+            "gap_factor": (self.gap_factor, 1.0, "> 1"),
+            "min_duration_s": (self.min_duration_s, 0.0, ">= 0"),
+            "u_c_tolerance": (self.u_c_tolerance, 0.0, ">= 0"),
+            "omega_max_plausible": (self.omega_max_plausible, 0.0, "> 0"),
+            "speed_window_s": (self.speed_window_s, 0.0, "> 0"),
+        }
+        for key, (value, bound, rule) in checks.items():
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            ok = ok and math.isfinite(value)
+            ok = ok and (value >= bound if rule == ">= 0" else value > bound)
+            if not ok:
+                raise ValueError(f"loader setting {key!r} must be a number {rule}, got {value!r}")
+        if not (isinstance(self.min_samples, int) and self.min_samples >= 2):
+            raise ValueError(
+                f"loader setting 'min_samples' must be an integer >= 2, got {self.min_samples!r}"
+            )
+        if not (isinstance(self.final_fraction, int | float) and 0 < self.final_fraction <= 1):
+            raise ValueError(
+                f"loader setting 'final_fraction' must be in (0, 1], got {self.final_fraction!r}"
+            )
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any]) -> LoaderSettings:
+        """Build from a config mapping; unknown keys are an error (a typo would be ignored)."""
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(mapping) - set(names))
+        if unknown:
+            raise ValueError(f"unknown loader setting(s) {unknown}; expected names: {names}")
+        if "u_range" not in mapping:
+            raise ValueError("loader settings lack 'u_range' ([u_min, u_max] of the amplifier, V)")
+        return cls(**dict(mapping))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values (``u_range`` as a list), e.g. for Snakemake ``params``."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out["u_range"] = list(self.u_range)
+        return out
+
+
+# -- the loaded objects --------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class ConditionInfo:
+    """Metadata of one condition, from ``condition.yaml``.
+
+    Attributes
+    ----------
+    id : str
+        The condition's name; equals its folder's name.
+    normal_force_N : float
+        Normal force applied at the brake [N] (> 0).
+    temperature_C : tuple of float
+        Laboratory temperature band ``(low, high)`` [degC], ``low <= high``.
+    lubricant : str
+        E.g. ``"ondina oil 68"``; ``"none"`` for a dry contact.
+    known : dict of str to float
+        Model parameters fixed by other means, in the units of :data:`stickslip.model.UNITS`
+        (e.g. ``{"k_m": 4.3228}`` from the motor's datasheet). Motion data determine torques
+        and inertias only up to one common factor, so at least one scale-carrying parameter.
+    notes : str
+        Free text.
+    path : pathlib.Path or None
+        The condition folder it was read from (None when built in memory).
+    extra : dict
+        Further keys of ``condition.yaml``, unchanged.
+    """
+
+    id: str
+    normal_force_N: float
+    temperature_C: tuple[float, float]
+    lubricant: str
+    known: dict[str, float]
+    notes: str = ""
+    path: Path | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _frozen_array(values: npt.ArrayLike, name: str) -> FloatArray:
+    arr = np.array(values, dtype=np.float64, copy=True)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be a 1-D array, got shape {arr.shape}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Run:
+    """One recorded run: its row of ``runs.csv`` and its samples (read-only arrays).
+
+    Attributes
+    ----------
+    run : str
+        Run id (unique within the condition).
+    file : str
+        Path of the log relative to the condition folder, ``/``-separated.
+    purpose : {"identification", "steady_state"}
+    start : {"rest", "spun_up"}
+        Initial state: from rest, or after a spin-up at a high voltage recorded in the log.
+    t, u, theta_u, theta_l : numpy.ndarray
+        Time [s], input voltage [V], upper- and lower-disc angles [rad] (continuous).
+    u_c : float or None
+        Final constant voltage [V] of a steady_state run; None for identification runs.
+    order : int
+        Position in the recorded order, 1-based (= the data row of ``runs.csv``); 0 when the
+        run was built in memory and not read from a folder.
+    started_at : str or None
+        ISO 8601 clock time of the start, when known.
+    channels : dict of str to numpy.ndarray
+        Further numeric columns of the log (e.g. a measured oil temperature), unvalidated.
+    extra : dict of str to str
+        Further columns of ``runs.csv``.
+    path : pathlib.Path or None
+        The log file it was read from.
+
+    Notes
+    -----
+    Compared by identity (``eq=False``): runs hold arrays.
+    """
+
+    run: str
+    file: str
+    purpose: str
+    start: str
+    t: FloatArray
+    u: FloatArray
+    theta_u: FloatArray
+    theta_l: FloatArray
+    u_c: float | None = None
+    order: int = 0
+    started_at: str | None = None
+    channels: dict[str, FloatArray] = field(default_factory=dict)
+    extra: dict[str, str] = field(default_factory=dict)
+    path: Path | None = None
+
+    def __post_init__(self) -> None:
+        if self.purpose not in PURPOSES:
+            raise ValueError(
+                f"run {self.run!r}: purpose must be one of {PURPOSES}, got {self.purpose!r}"
+            )
+        if self.start not in STARTS:
+            raise ValueError(f"run {self.run!r}: start must be one of {STARTS}, got {self.start!r}")
+        if (self.purpose == "steady_state") != (self.u_c is not None):
+            raise ValueError(
+                f"run {self.run!r}: u_c is required for steady_state runs and must be None for "
+                f"identification runs (purpose={self.purpose!r}, u_c={self.u_c!r})"
+            )
+        if self.u_c is not None:
+            object.__setattr__(self, "u_c", float(self.u_c))
+        n = None
+        for name in LOG_COLUMNS:
+            arr = _frozen_array(getattr(self, name), name)
+            if n is not None and arr.size != n:
+                raise ValueError(
+                    f"run {self.run!r}: t, u, theta_u, theta_l must have equal lengths, got "
+                    f"{[np.size(getattr(self, c)) for c in LOG_COLUMNS]}"
+                )
+            n = arr.size
+            object.__setattr__(self, name, arr)
+        channels = {}
+        for name, values in self.channels.items():
+            arr = _frozen_array(values, name)
+            if arr.size != n:
+                raise ValueError(
+                    f"run {self.run!r}: channel {name!r} has {arr.size} samples, not {n}"
+                )
+            channels[str(name)] = arr
+        object.__setattr__(self, "channels", channels)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return int(self.t.size)
+
+    @property
+    def duration(self) -> float:
+        """``t[-1] - t[0]`` [s]."""
+        return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
+
+    @property
+    def sample_rate(self) -> float:
+        """``1 / median(diff(t))`` [Hz] (robust to jitter and single dropped samples)."""
+        if self.t.size < 2:
+            return float("nan")
+        return float(1.0 / np.median(np.diff(self.t)))
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Condition:
+    """A validated condition: metadata and runs in recorded order (``runs.csv`` row order)."""
+
+    info: ConditionInfo
+    runs: tuple[Run, ...]
+
+    @property
+    def id(self) -> str:
+        return self.info.id
+
+    @property
+    def steady_state_runs(self) -> tuple[Run, ...]:
+        """The steady_state runs, in recorded order."""
+        return tuple(r for r in self.runs if r.purpose == "steady_state")
+
+    @property
+    def identification_runs(self) -> tuple[Run, ...]:
+        """The identification runs, in recorded order."""
+        return tuple(r for r in self.runs if r.purpose == "identification")
+
+    def get(self, run_id: str) -> Run:
+        """The run with id ``run_id``."""
+        for r in self.runs:
+            if r.run == run_id:
+                return r
+        raise KeyError(
+            f"condition {self.id!r} has no run {run_id!r}; runs: {[r.run for r in self.runs]}"
+        )
+
+    def summary(self) -> pd.DataFrame:
+        """One row per run in recorded order: run, purpose, u_c [V] (NaN for identification),
+        start, duration_s, sample_rate_Hz, n_samples."""
+        return pd.DataFrame(
+            {
+                "run": [r.run for r in self.runs],
+                "purpose": [r.purpose for r in self.runs],
+                "u_c": np.array([np.nan if r.u_c is None else r.u_c for r in self.runs], float),
+                "start": [r.start for r in self.runs],
+                "duration_s": np.array([r.duration for r in self.runs], float),
+                "sample_rate_Hz": np.array([r.sample_rate for r in self.runs], float),
+                "n_samples": np.array([r.n_samples for r in self.runs], dtype=np.int64),
+            }
+        )
+
+
+# -- discovery -----------------------------------------------------------------------------------
+def discover_conditions(raw_dir: str | Path) -> list[str]:
+    """Names of the sub-folders of ``raw_dir`` holding a ``condition.yaml`` or ``runs.csv``.
+
+    Sorted; hidden folders (``.name``) are skipped. A folder holding only one of the two files
+    is listed on purpose, so that :func:`load_condition` reports the missing one instead of the
+    condition silently vanishing from the pipeline.
+    """
+    raw = Path(raw_dir)
+    if not raw.is_dir():
+        raise FileNotFoundError(
+            f"raw data folder {str(raw)!r} does not exist; expected a folder with one "
+            "sub-folder per condition (see docs/data-format.md)"
+        )
+    return sorted(
+        p.name
+        for p in raw.iterdir()
+        if p.is_dir()
+        and not p.name.startswith(".")
+        and ((p / CONDITION_FILE).is_file() or (p / MANIFEST_FILE).is_file())
+    )
+
+
+# -- helpers for messages ------------------------------------------------------------------------
+def _g(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def _rows_text(rows: Sequence[int], label: Sequence[str] | None = None) -> str:
+    """``"rows 3 (label), 7 (label)"``: at most _MAX_LISTED rows (and labels), then
+    ``"... and N more"``."""
+    shown = [f"{r}" + (f" ({label[i]})" if label else "") for i, r in enumerate(rows[:_MAX_LISTED])]
+    text = ("row " if len(rows) == 1 else "rows ") + ", ".join(shown)
+    if len(rows) > _MAX_LISTED:
+        text += f" ... and {len(rows) - _MAX_LISTED} more"
+    return text
+
+
+class _Collector:
+    def __init__(self) -> None:
+        self.problems: list[Problem] = []
+
+    def add(self, file: str | Path, where: str | None, what: str) -> None:
+        self.problems.append(Problem(str(file), where, what))
+
+
+# -- condition.yaml ------------------------------------------------------------------------------
+def _is_number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _read_info(folder: Path, out: _Collector) -> ConditionInfo | None:
+    path = folder / CONDITION_FILE
+    if not path.is_file():
+        out.add(
+            path,
+            None,
+            f"missing; every condition folder needs a {CONDITION_FILE} with keys "
+            f"{', '.join(REQUIRED_KEYS)} (and optional notes)",
+        )
+        return None
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else None
+        problem = getattr(err, "problem", None) or str(err)
+        out.add(path, where, f"is not valid YAML ({problem})")
+        return None
+    except UnicodeDecodeError as err:
+        out.add(path, None, f"is not UTF-8 text ({err.reason} at byte {err.start})")
+        return None
+    if data is None:
+        out.add(
+            path, None, f"is empty; expected a YAML mapping with keys {', '.join(REQUIRED_KEYS)}"
+        )
+        return None
+    if not isinstance(data, dict):
+        out.add(
+            path,
+            None,
+            f"must be a YAML mapping of keys {', '.join(REQUIRED_KEYS)}, got {type(data).__name__}",
+        )
+        return None
+    n_before = len(out.problems)
+    for key in REQUIRED_KEYS:
+        if key not in data:
+            out.add(
+                path, f"key {key!r}", "missing (required keys: " + ", ".join(REQUIRED_KEYS) + ")"
+            )
+
+    cid = data.get("id")
+    if "id" in data:
+        if not isinstance(cid, str):
+            out.add(
+                path,
+                "key 'id'",
+                f"must be a string (quote it, id: '{cid}'), got {type(cid).__name__} {cid!r}",
+            )
+        elif cid != folder.name:
+            out.add(
+                path,
+                "key 'id'",
+                f"is {cid!r} but the folder is named {folder.name!r}; they "
+                "must be equal (rename the folder or change id)",
+            )
+        elif not _ID_PATTERN.match(cid):
+            out.add(
+                path,
+                "key 'id'",
+                f"{cid!r} may contain only letters, digits, '_', '.', '-' "
+                "and must start with a letter or digit (it names output paths)",
+            )
+
+    force = data.get("normal_force_N")
+    if "normal_force_N" in data and not (_is_number(force) and force > 0):
+        out.add(
+            path,
+            "key 'normal_force_N'",
+            f"must be a positive number (the brake's normal force in N), got {force!r}",
+        )
+
+    temp = data.get("temperature_C")
+    if "temperature_C" in data:
+        if not (isinstance(temp, list | tuple) and len(temp) == 2 and all(map(_is_number, temp))):
+            out.add(
+                path,
+                "key 'temperature_C'",
+                f"must be a pair [low, high] of numbers in degC "
+                f"(write [20, 20] for a single value), got {temp!r}",
+            )
+        elif temp[0] > temp[1]:
+            out.add(
+                path,
+                "key 'temperature_C'",
+                f"low {temp[0]} > high {temp[1]}; expected [low, high] with low <= high",
+            )
+        elif temp[0] <= -273.15:
+            out.add(path, "key 'temperature_C'", f"{temp!r} is below absolute zero; expected degC")
+
+    lub = data.get("lubricant")
+    if "lubricant" in data and not (isinstance(lub, str) and lub.strip()):
+        out.add(
+            path,
+            "key 'lubricant'",
+            f"must be a non-empty string (e.g. 'ondina oil 68', or "
+            f"'none' for a dry contact), got {lub!r}",
+        )
+
+    known = data.get("known")
+    if "known" in data:
+        _check_known(path, known, out)
+
+    notes = data.get("notes", "")
+    if notes is None:
+        notes = ""
+    if not isinstance(notes, str):
+        out.add(path, "key 'notes'", f"must be text, got {type(notes).__name__}")
+
+    if len(out.problems) > n_before:
+        return None
+    extra = {k: v for k, v in data.items() if k not in (*REQUIRED_KEYS, "notes")}
+    return ConditionInfo(
+        id=cid,
+        normal_force_N=float(force),
+        temperature_C=(float(temp[0]), float(temp[1])),
+        lubricant=lub,
+        known={str(k): float(v) for k, v in known.items()},
+        notes=notes,
+        path=folder,
+        extra=extra,
+    )
+
+
+def _check_known(path: Path, known: Any, out: _Collector) -> None:
+    names = ", ".join(UNITS)
+    if not isinstance(known, dict):
+        out.add(
+            path,
+            "key 'known'",
+            f"must be a mapping of parameter name to number (e.g. "
+            f"known: {{k_m: 4.3228}}), got {type(known).__name__} {known!r}",
+        )
+        return
+    for key, value in known.items():
+        where = f"key 'known.{key}'"
+        if key not in UNITS:
+            out.add(path, where, f"unknown parameter {key!r}; expected one of: {names}")
+        elif not _is_number(value):
+            out.add(path, where, f"must be a finite number in {UNITS[key]}, got {value!r}")
+        elif key in _POSITIVE and value <= 0:
+            out.add(path, where, f"must be > 0 [{UNITS[key]}], got {value!r}")
+    if not any(k in UNITS and k not in _SCALE_FREE for k in known):
+        out.add(
+            path,
+            "key 'known'",
+            "must fix at least one parameter that carries the torque "
+            "scale (e.g. k_m [N m/V] from the motor's datasheet): from motion data alone, "
+            "torques and inertias are identifiable only up to one common factor; got "
+            f"{known!r}",
+        )
+
+
+# -- runs.csv ------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class _Row:
+    """A row of runs.csv; ``valid`` is False when any of its fields was rejected."""
+
+    row: int
+    run: str
+    file: str | None  # normalised, None when the entry itself is unusable
+    purpose: str
+    u_c: float | None
+    start: str
+    started_at: str | None
+    extra: dict[str, str]
+    valid: bool
+
+
+def _normalise_file(entry: str) -> tuple[str | None, str | None]:
+    """(normalised relative path, problem)."""
+    if not entry:
+        return None, "file is empty; expected the log's name, e.g. run01.csv.gz"
+    if "\\" in entry:
+        return None, f"file {entry!r} contains '\\'; use '/' to separate folders"
+    p = PurePosixPath(entry)
+    if p.is_absolute() or ".." in p.parts:
+        return (
+            None,
+            f"file {entry!r} must be a path inside the condition folder (no '/' at "
+            "the start, no '..')",
+        )
+    norm = p.as_posix()
+    if not norm.endswith(LOG_SUFFIXES):
+        return None, f"file {entry!r} must end in .csv or .csv.gz"
+    if norm == MANIFEST_FILE:
+        return None, f"file must not be {MANIFEST_FILE} itself"
+    return norm, None
+
+
+def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Row] | None:
+    path = folder / MANIFEST_FILE
+    if not path.is_file():
+        out.add(
+            path,
+            None,
+            f"missing; every condition folder needs a {MANIFEST_FILE} with "
+            f"columns {','.join(MANIFEST_COLUMNS)} (one row per run, in recorded order)",
+        )
+        return None
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as err:
+        out.add(path, None, f"is not UTF-8 text ({err.reason} at byte {err.start})")
+        return None
+    lines = [r for r in csv.reader(io.StringIO(text)) if any(cell.strip() for cell in r)]
+    if not lines:
+        out.add(
+            path,
+            None,
+            f"is empty; expected a header {','.join(MANIFEST_COLUMNS)} and one row per run",
+        )
+        return None
+    header = [h.strip() for h in lines[0]]
+    missing = [c for c in MANIFEST_COLUMNS if c not in header]
+    if missing:
+        hint = " (the file seems to use ';' as separator; use ',')" if ";" in lines[0][0] else ""
+        out.add(
+            path,
+            "header",
+            f"missing column(s) {', '.join(missing)}; found "
+            f"{', '.join(header)}; expected {','.join(MANIFEST_COLUMNS)}[,started_at]{hint}",
+        )
+        return None
+    dup = sorted({h for h in header if header.count(h) > 1})
+    if dup:
+        out.add(path, "header", f"duplicate column(s) {', '.join(dup)}")
+        return None
+    if len(lines) == 1:
+        out.add(path, None, "lists no runs; expected one row per run after the header")
+        return None
+
+    rows: list[_Row] = []
+    seen_run: dict[str, int] = {}
+    seen_file: dict[str, int] = {}
+    previous_time: tuple[int, datetime] | None = None
+    u_lo, u_hi = s.u_range
+    for i, cells in enumerate(lines[1:], start=1):
+        where = f"row {i}"
+        n_before = len(out.problems)
+        if len(cells) != len(header):
+            out.add(path, where, f"has {len(cells)} fields but the header has {len(header)}")
+            rows.append(_Row(i, "", None, "", None, "", None, {}, False))
+            continue
+        rec = {h: c.strip() for h, c in zip(header, cells, strict=True)}
+        run_id, purpose, start = rec["run"], rec["purpose"], rec["start"]
+        if not run_id:
+            out.add(path, where, "run is empty; expected a unique run id, e.g. r01")
+        elif run_id in seen_run:
+            out.add(
+                path,
+                where,
+                f"duplicate run id {run_id!r} (already used in row "
+                f"{seen_run[run_id]}); run ids must be unique",
+            )
+        else:
+            seen_run[run_id] = i
+        file, file_problem = _normalise_file(rec["file"])
+        if file_problem:
+            out.add(path, where, file_problem)
+        elif file in seen_file:
+            out.add(
+                path,
+                where,
+                f"duplicate file {file!r} (already listed in row "
+                f"{seen_file[file]}); each log belongs to one run",
+            )
+            file = None
+        else:
+            seen_file[file] = i
+        if purpose not in PURPOSES:
+            out.add(
+                path, where, f"unknown purpose {purpose!r}; expected one of {', '.join(PURPOSES)}"
+            )
+        if start not in STARTS:
+            out.add(path, where, f"unknown start {start!r}; expected one of {', '.join(STARTS)}")
+        u_c: float | None = None
+        if purpose == "steady_state":
+            if not rec["u_c"]:
+                out.add(
+                    path,
+                    where,
+                    "steady_state run without u_c; expected its final constant voltage in V",
+                )
+            else:
+                try:
+                    u_c = float(rec["u_c"])
+                except ValueError:
+                    out.add(
+                        path,
+                        where,
+                        f"u_c {rec['u_c']!r} is not a number; expected the "
+                        "final constant voltage in V",
+                    )
+                else:
+                    if not math.isfinite(u_c):
+                        out.add(path, where, f"u_c is {rec['u_c']!r}; expected a finite voltage")
+                    elif not u_lo <= u_c <= u_hi:
+                        out.add(
+                            path,
+                            where,
+                            f"u_c = {_g(u_c)} V is outside the amplifier's "
+                            f"range u_range = [{_g(u_lo)}, {_g(u_hi)}] V",
+                        )
+        elif purpose == "identification" and rec["u_c"]:
+            out.add(
+                path,
+                where,
+                f"identification run with u_c = {rec['u_c']!r}; leave u_c "
+                "empty for identification runs (their voltage varies)",
+            )
+        started_at = rec.get("started_at") or None
+        if started_at is not None:
+            try:
+                stamp = datetime.fromisoformat(started_at)
+            except ValueError:
+                out.add(
+                    path,
+                    where,
+                    f"started_at {started_at!r} is not an ISO 8601 time; "
+                    "expected e.g. 2006-03-14T10:22:05 (or leave it empty)",
+                )
+            else:
+                if previous_time is not None:
+                    try:
+                        earlier = stamp < previous_time[1]
+                    except TypeError:
+                        out.add(
+                            path,
+                            where,
+                            "started_at mixes times with and without a "
+                            "time zone; use one convention for the whole file",
+                        )
+                        earlier = False
+                    if earlier:
+                        out.add(
+                            path,
+                            where,
+                            f"started_at {started_at} is earlier than in row "
+                            f"{previous_time[0]}; rows must be in the order in which the "
+                            "runs were recorded",
+                        )
+                previous_time = (i, stamp)
+        extra = {h: v for h, v in rec.items() if h not in (*MANIFEST_COLUMNS, "started_at")}
+        valid = len(out.problems) == n_before
+        rows.append(_Row(i, run_id, file, purpose, u_c, start, started_at, extra, valid))
+    return rows
+
+
+def _unlisted_files(folder: Path, listed: set[str]) -> list[str]:
+    found = []
+    for p in folder.rglob("*"):
+        rel = p.relative_to(folder)
+        if any(part.startswith(".") for part in rel.parts) or not p.is_file():
+            continue
+        name = rel.as_posix()
+        if name == MANIFEST_FILE or not name.endswith(LOG_SUFFIXES):
+            continue
+        if name not in listed:
+            found.append(name)
+    return sorted(found)
+
+
+# -- a run's log ---------------------------------------------------------------------------------
+def _read_table(path: Path, *, as_text: bool) -> pd.DataFrame:
+    kwargs: dict[str, Any] = {"sep": ",", "skipinitialspace": True, "index_col": False}
+    if as_text:
+        kwargs.update(dtype=object, keep_default_na=False)
+    df = pd.read_csv(path, compression="gzip" if path.name.endswith(".gz") else None, **kwargs)
+    df.columns = [str(c).strip() for c in df.columns]
+    return df
+
+
+def _numeric_columns(
+    path: Path, df: pd.DataFrame, shown: str, out: _Collector
+) -> dict[str, FloatArray] | None:
+    """The required columns as float arrays; reports non-numeric, empty and non-finite cells."""
+    arrays: dict[str, FloatArray] = {}
+    fast = True
+    for c in LOG_COLUMNS:
+        if not pd.api.types.is_numeric_dtype(df[c].dtype):
+            fast = False
+            break
+        arr = df[c].to_numpy(dtype=np.float64)
+        if not np.all(np.isfinite(arr)):
+            fast = False
+            break
+        arrays[c] = arr
+    if fast:
+        return arrays
+    text = _read_table(path, as_text=True)
+    ok = True
+    for c in LOG_COLUMNS:
+        cells = text[c].astype(str).str.strip()
+        values = pd.to_numeric(cells, errors="coerce").to_numpy(dtype=np.float64)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size == 0:
+            arrays[c] = values
+            continue
+        ok = False
+        empty, nonnumeric, nonfinite = [], [], []
+        for k in bad:
+            cell = cells.iloc[k]
+            if cell == "":
+                empty.append(k)
+            else:
+                try:
+                    float(cell)
+                except ValueError:
+                    nonnumeric.append(k)
+                else:
+                    nonfinite.append(k)
+        for kind, idx, expected in (
+            ("empty cell", empty, "a number in every row"),
+            ("non-numeric value", nonnumeric, "plain numbers (decimal point '.', no units)"),
+            ("NaN/inf value", nonfinite, "finite numbers; drop or repair the affected samples"),
+        ):
+            if idx:
+                rows = [int(k) + 1 for k in idx]
+                shown_idx = idx[:_MAX_LISTED]
+                labels = [repr(cells.iloc[k]) for k in shown_idx] if kind != "empty cell" else None
+                out.add(
+                    shown,
+                    f"column {c!r}",
+                    f"{len(idx)} {kind}{'s' if len(idx) > 1 else ''} "
+                    f"at {_rows_text(rows, labels)}; expected {expected}",
+                )
+    return arrays if ok else None
+
+
+def _check_log(
+    path: Path, shown: str, row: _Row | None, s: LoaderSettings, out: _Collector
+) -> tuple[dict[str, FloatArray], dict[str, FloatArray]] | None:
+    """Read and check one log; returns (required columns, extra numeric channels) when clean."""
+    n_before = len(out.problems)
+    try:
+        df = _read_table(path, as_text=False)
+    except pd.errors.EmptyDataError:
+        out.add(shown, None, f"is empty; expected a header {','.join(LOG_COLUMNS)} and samples")
+        return None
+    except (pd.errors.ParserError, UnicodeDecodeError, OSError, EOFError, zlib.error) as err:
+        out.add(
+            shown,
+            None,
+            f"cannot be read as CSV{' (gzip)' if path.name.endswith('.gz') else ''}"
+            f": {str(err).strip()}",
+        )
+        return None
+    missing = [c for c in LOG_COLUMNS if c not in df.columns]
+    if missing:
+        hint = ""
+        if len(df.columns) == 1 and ";" in df.columns[0]:
+            hint = " (the file seems to use ';' as separator; use ',')"
+        elif all(_looks_numeric(c) for c in df.columns):
+            hint = " (the first line must be the header)"
+        out.add(
+            shown,
+            "header",
+            f"missing column(s) {', '.join(missing)}; found "
+            f"{', '.join(map(str, df.columns))}; expected {','.join(LOG_COLUMNS)}{hint}",
+        )
+        return None
+    if len(df) == 0:
+        out.add(shown, None, f"has a header but no samples; expected at least {s.min_samples}")
+        return None
+    arrays = _numeric_columns(path, df, shown, out)
+    if arrays is None:
+        return None
+    channels = {
+        str(c): df[c].to_numpy(dtype=np.float64)
+        for c in df.columns
+        if c not in LOG_COLUMNS and pd.api.types.is_numeric_dtype(df[c].dtype)
+    }
+    _check_arrays(arrays, shown, row, s, out)
+    return (arrays, channels) if len(out.problems) == n_before else None
+
+
+def _looks_numeric(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _at(t: FloatArray, k: int) -> str:
+    """Location of sample k (0-based): 1-based data row and its t value."""
+    return f"row {k + 1} (t={_g(t[k])} s)"
+
+
+def _check_arrays(
+    a: Mapping[str, FloatArray], shown: str, row: _Row | None, s: LoaderSettings, out: _Collector
+) -> None:
+    """All content checks of one log; ``row`` (its runs.csv row) enables the manifest checks."""
+    t, u = a["t"], a["u"]
+    n = t.size
+    if n < s.min_samples:
+        out.add(
+            shown, None, f"has only {n} samples; expected at least min_samples = {s.min_samples}"
+        )
+    dt = np.diff(t)
+    increasing = True
+    if n >= 2:
+        bad = np.flatnonzero(dt <= 0)
+        if bad.size:
+            increasing = False
+            rows = [int(k) + 2 for k in bad]
+            labels = [f"t={_g(t[k + 1])} after {_g(t[k])}" for k in bad[:_MAX_LISTED]]
+            out.add(
+                shown,
+                "column 't'",
+                f"not strictly increasing at {_rows_text(rows, labels)}; "
+                "expected strictly increasing times in s (write t with enough digits)",
+            )
+    if increasing and n >= 2:
+        duration = float(t[-1] - t[0])
+        if duration < s.min_duration_s:
+            out.add(
+                shown,
+                None,
+                f"lasts only {_g(duration)} s (t = {_g(t[0])} .. {_g(t[-1])}); "
+                f"expected at least min_duration_s = {_g(s.min_duration_s)} s",
+            )
+        median = float(np.median(dt))
+        gaps = np.flatnonzero(dt > s.gap_factor * median)
+        if gaps.size:
+            rows = [int(k) + 2 for k in gaps]
+            labels = [f"{_g(dt[k])} s after t={_g(t[k])}" for k in gaps[:_MAX_LISTED]]
+            out.add(
+                shown,
+                "column 't'",
+                f"{gaps.size} gap{'s' if gaps.size > 1 else ''} in the "
+                f"sampling at {_rows_text(rows, labels)}; the median interval is {_g(median)} "
+                f"s and intervals longer than gap_factor = {_g(s.gap_factor)} times it are "
+                "gaps; expected a log without lost samples (split it into runs)",
+            )
+    u_lo, u_hi = s.u_range
+    outside = np.flatnonzero((u < u_lo) | (u > u_hi))
+    if outside.size:
+        out.add(
+            shown,
+            "column 'u'",
+            f"{outside.size} sample{'s' if outside.size > 1 else ''} "
+            f"outside the amplifier's range u_range = [{_g(u_lo)}, {_g(u_hi)}] V, first at "
+            f"{_at(t, int(outside[0]))} (u = {_g(u[outside[0]])} V); observed u in "
+            f"[{_g(u.min())}, {_g(u.max())}] V",
+        )
+    if increasing and n >= 2:
+        for name in ("theta_u", "theta_l"):
+            for where, what in _angle_problems(name, t, a[name], dt, s):
+                out.add(shown, where, what)
+    if row is not None and row.valid and row.purpose == "steady_state" and increasing and n >= 2:
+        _check_manifest_agreement(t, u, shown, row, s, out)
+        _check_direction(a, shown, row, out)
+
+
+def _check_direction(a: Mapping[str, FloatArray], shown: str, row: _Row, out: _Collector) -> None:
+    """At a constant u_c, both discs end up turning in the direction of u_c (k_m > 0, eq. 1).
+
+    A net rotation of more than one turn against ``sign(u_c)`` means an encoder counting the
+    other way (or a sign flip of u). One turn of slack leaves room for the string's wind-up
+    (``T_sl / k_theta`` = 3.6 rad in Table 1) and for transients.
+    """
+    if row.u_c is None or row.u_c == 0:
+        return
+    sign = 1.0 if row.u_c > 0 else -1.0
+    for name in ("theta_u", "theta_l"):
+        net = float(a[name][-1] - a[name][0])
+        if sign * net < -_TWO_PI:
+            out.add(
+                shown,
+                f"column {name!r}",
+                f"{name} turns by {net:+.6g} rad over the run, against the sign of u_c = "
+                f"{_g(row.u_c)} V; expected a positive u to turn both discs in the positive "
+                "direction (flip the sign of this encoder's angle)",
+            )
+
+
+def _check_manifest_agreement(
+    t: FloatArray, u: FloatArray, shown: str, row: _Row, s: LoaderSettings, out: _Collector
+) -> None:
+    assert row.u_c is not None
+    u_c, tol = row.u_c, s.u_c_tolerance
+    t_tail = t[-1] - s.final_fraction * (t[-1] - t[0])
+    tail = t >= t_tail
+    u_final = float(np.median(u[tail]))
+    pct = f"{100 * s.final_fraction:g} %"
+    if abs(u_final - u_c) > tol:
+        out.add(
+            shown,
+            f"last {pct} (t >= {_g(t_tail)} s)",
+            f"final voltage (median of u) is "
+            f"{_g(u_final)} V but {MANIFEST_FILE} row {row.row} gives u_c = {_g(u_c)} V; "
+            f"expected agreement within u_c_tolerance = {_g(tol)} V",
+        )
+        return
+    # A running median over _SPIN_UP_MEDIAN samples keeps noise on a measured u from passing
+    # for a spin-up; a real spin-up lasts seconds, i.e. thousands of samples.
+    smooth = median_filter(u, size=min(_SPIN_UP_MEDIAN, u.size), mode="nearest")
+    sign = 1.0 if u_c >= 0 else -1.0
+    above = (sign * smooth > abs(u_c) + tol) if u_c != 0 else (np.abs(smooth) > tol)
+    above_idx = np.flatnonzero(above)
+    if row.start == "spun_up" and above_idx.size == 0:
+        out.add(
+            shown,
+            "column 'u'",
+            f"{MANIFEST_FILE} row {row.row} says start = spun_up but u "
+            f"never exceeds |u_c| = {_g(abs(u_c))} V (+ {_g(tol)} V); expected the log to "
+            "hold its own spin-up (a high voltage, then the step to u_c), or start = rest",
+        )
+    elif row.start == "rest" and above_idx.size:
+        k0, k1 = int(above_idx[0]), int(above_idx[-1])
+        out.add(
+            shown,
+            "column 'u'",
+            f"{MANIFEST_FILE} row {row.row} says start = rest but u "
+            f"exceeds |u_c| = {_g(abs(u_c))} V in {above_idx.size} samples (t = {_g(t[k0])} "
+            f".. {_g(t[k1])} s, up to {_g(float(np.max(np.abs(u))))} V), which looks like a "
+            "spin-up; expected start = spun_up for such a run",
+        )
+
+
+def _jump_hint(d: float) -> str:
+    k = round(d / _TWO_PI)
+    if k != 0 and abs(d - k * _TWO_PI) < 1.0:
+        return f" (close to {k:+d} x 2 pi: the angle looks wrapped)"
+    k360 = round(d / 360.0)
+    if k360 != 0 and abs(d - 360.0 * k360) < 18.0:
+        return f" (close to {k360:+d} x 360: the angle looks like degrees wrapped at 360)"
+    return " (a discontinuity: encoder glitch or counter reset?)"
+
+
+def _angle_problems(
+    name: str, t: FloatArray, theta: FloatArray, dt: FloatArray, s: LoaderSettings
+) -> list[tuple[str, str]]:
+    """Wrapped angles and angles in degrees; see docs/data-format.md, "Checks".
+
+    Rules, in this order, at most one problem per angle:
+
+    1. *Jumps.* A change between consecutive samples larger than
+       ``max(pi, omega_max_plausible * dt)``: no legitimate continuous angle moves half a turn
+       in one sample unless the sampling is slower than ``omega_max / pi`` (32 Hz by default).
+    2. *Confined wrapping* (slow sampling): values inside ``[0, 2 pi]`` or ``[-pi, pi]`` that
+       change by more than pi between samples.
+    3. *Speed.* The speed over ``speed_window_s`` exceeds ``omega_max_plausible`` anywhere.
+    4. *Degree quantum* (``check_degree_quantum``): the increments are whole multiples of a
+       quantum ``q`` with ``360/q`` a whole number of counts per revolution while ``2 pi/q``
+       is not.
+    """
+    d = np.diff(theta)
+    expected = "expected continuous (unwrapped) angles in rad, as counted by an incremental encoder"
+    limit = np.maximum(math.pi, s.omega_max_plausible * dt)
+    jumps = np.flatnonzero(np.abs(d) > limit)
+    if jumps.size:
+        k = int(jumps[0])
+        more = f"; {jumps.size} such jumps in all" if jumps.size > 1 else ""
+        return [
+            (
+                _at(t, k + 1),
+                f"{name} jumps by {d[k]:+.6g} rad from the previous sample"
+                f"{_jump_hint(float(d[k]))}{more}; {expected}",
+            )
+        ]
+    lo, hi = float(theta.min()), float(theta.max())
+    eps = 1e-9 * max(1.0, abs(lo), abs(hi))
+    confined = (lo >= -eps and hi <= _TWO_PI + eps) or (
+        lo >= -math.pi - eps and hi <= math.pi + eps
+    )
+    big = np.flatnonzero(np.abs(d) > math.pi)
+    if confined and big.size:
+        k = int(big[0])
+        return [
+            (
+                _at(t, k + 1),
+                f"{name} stays within [{_g(lo)}, {_g(hi)}] rad and jumps by "
+                f"{d[k]:+.6g} rad from the previous sample ({big.size} such jumps): it looks "
+                f"wrapped to one turn; {expected}",
+            )
+        ]
+
+    quantum = _degree_quantum(theta) if s.check_degree_quantum else None
+    degree_hint = (
+        f"; its increments are multiples of {_g(quantum[0])} = 360/{quantum[1]}, the step of a "
+        f"{quantum[1]} counts/rev encoder in degrees"
+        if quantum
+        else ""
+    )
+    n = t.size
+    i = np.arange(n - 1)
+    j = np.maximum(np.searchsorted(t, t[:-1] + s.speed_window_s, side="left"), i + 1)
+    keep = j < n
+    if not np.any(keep):
+        i, j = np.array([0]), np.array([n - 1])
+    else:
+        i, j = i[keep], j[keep]
+    speed = np.abs(theta[j] - theta[i]) / (t[j] - t[i])
+    top = int(np.argmax(speed))
+    if speed[top] > s.omega_max_plausible:
+        v = float(speed[top])
+        return [
+            (
+                _at(t, int(i[top])),
+                f"{name} implies a speed of {_g(v)} rad/s (over "
+                f"{_g(float(t[j[top]] - t[i[top]]))} s), beyond omega_max_plausible = "
+                f"{_g(s.omega_max_plausible)} rad/s; if the angles are in degrees that is "
+                f"{_g(math.radians(v))} rad/s: convert them with numpy.deg2rad"
+                f"{degree_hint}; expected angles in rad",
+            )
+        ]
+    if quantum:
+        q, n_deg, n_rad = quantum
+        return [
+            (
+                f"column {name!r}",
+                f"{name} looks like degrees: its increments are multiples "
+                f"of {_g(q)} = 360/{n_deg}, the step of a {n_deg} counts/rev encoder in degrees "
+                f"(in rad it would be 2 pi/{_g(n_rad)}, not a whole number of counts); convert "
+                "with numpy.deg2rad, or set check_degree_quantum: false if the encoder really "
+                f"has {_g(n_rad)} counts per revolution in rad; expected angles in rad",
+            )
+        ]
+    return []
+
+
+def _degree_quantum(theta: FloatArray) -> tuple[float, int, float] | None:
+    """``(q, 360/q, 2 pi/q)`` when ``theta`` is cleanly quantised with a degree-like quantum.
+
+    The quantum ``q`` is the smallest non-zero increment (above float-formatting noise),
+    refined by least squares over all increments; the rule needs every increment to be a whole
+    multiple of it within ``_QUANTUM_TOLERANCE`` (else the signal is not recognisably encoder
+    counts, e.g. written with too few digits, and the rule stays silent). The tight tolerance
+    also keeps a signal that never moves by less than m counts per sample from passing m counts
+    off as the quantum unless m > 1/_QUANTUM_TOLERANCE, i.e. more than half a turn per sample
+    (already rejected as a jump) for encoders up to 4000 counts/rev. Then ``360/q``
+    to be a whole number N >= 4 and ``2 pi/q`` not to be one, both judged with a tolerance that
+    grows with the uncertainty of ``q``.
+    """
+    d = np.abs(np.diff(theta))
+    scale = max(float(np.max(np.abs(theta))), 1.0)
+    nz = d[d > 1e-9 * scale]
+    if nz.size < 10:
+        return None
+    q0 = float(nz.min())
+    ratio = nz / q0
+    counts = np.rint(ratio)
+    if np.max(np.abs(ratio - counts)) > _QUANTUM_TOLERANCE:
+        return None
+    q = float(nz.sum() / counts.sum())
+    residual = nz - counts * q
+    rel = float(np.sqrt(np.sum(residual**2))) / float(counts.sum()) / q + 1e-12
+    n_deg, n_rad = 360.0 / q, _TWO_PI / q
+    tol_deg, tol_rad = max(1e-3, 4 * n_deg * rel), max(1e-3, 4 * n_rad * rel)
+    if tol_deg > 0.1 or n_deg < 4 or n_deg > 1e6:
+        return None
+    if abs(n_deg - round(n_deg)) <= tol_deg and abs(n_rad - round(n_rad)) > tol_rad:
+        return q, int(round(n_deg)), n_rad
+    return None
+
+
+# -- the loader ----------------------------------------------------------------------------------
+def load_condition(
+    path: str | Path, settings: LoaderSettings | Mapping[str, Any] | None = None, **options: Any
+) -> Condition:
+    """Read and validate one condition folder.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The condition folder, ``data/raw/<condition>``.
+    settings : LoaderSettings or mapping, optional
+        The checks' thresholds (a mapping is read with :meth:`LoaderSettings.from_mapping`).
+    **options
+        Fields of :class:`LoaderSettings` (``u_range``, ``gap_factor``, ``min_duration_s``,
+        ``min_samples``, ``u_c_tolerance``, ``final_fraction``, ``omega_max_plausible``,
+        ``speed_window_s``, ``check_degree_quantum``), overriding ``settings``. ``u_range`` is
+        required one way or the other.
+
+    Returns
+    -------
+    Condition
+        Metadata and runs in recorded order (``Run.order`` = row of ``runs.csv``, from 1).
+
+    Raises
+    ------
+    LogFormatError
+        Listing every problem found in the folder (all files are checked before raising).
+    ValueError
+        For invalid settings.
+    """
+    s = _settings(settings, options)
+    folder = Path(path)
+    if not folder.is_dir():
+        raise LogFormatError(
+            folder,
+            [
+                Problem(
+                    str(folder),
+                    None,
+                    "is not a folder; expected "
+                    "data/raw/<condition>/ with condition.yaml and runs.csv",
+                )
+            ],
+        )
+    out = _Collector()
+    info = _read_info(folder, out)
+    rows = _read_manifest(folder, s, out)
+    logs: dict[int, tuple[dict[str, FloatArray], dict[str, FloatArray]]] = {}
+    if rows is not None:
+        listed = {r.file for r in rows if r.file is not None}
+        for r in rows:
+            if r.file is None:
+                continue
+            log_path = folder / r.file
+            shown = str(log_path)
+            if not log_path.is_file():
+                out.add(
+                    shown,
+                    None,
+                    f"listed in {MANIFEST_FILE} row {r.row} (run {r.run!r}) but "
+                    "does not exist; expected the log at this path",
+                )
+                continue
+            result = _check_log(log_path, shown, r, s, out)
+            if result is not None:
+                logs[r.row] = result
+        unlisted = _unlisted_files(folder, listed)
+        if unlisted:
+            out.add(
+                folder / MANIFEST_FILE,
+                None,
+                f"data file{'s' if len(unlisted) > 1 else ''} "
+                f"in the folder not listed in {MANIFEST_FILE}: {', '.join(unlisted)}; list "
+                "each in a row (with its purpose) or move it out of the folder",
+            )
+        purposes_ok = all(r.purpose in PURPOSES for r in rows)
+        if purposes_ok and not any(r.purpose == "steady_state" for r in rows):
+            out.add(
+                folder / MANIFEST_FILE,
+                "column 'purpose'",
+                "the condition has no "
+                "steady_state runs; expected at least one (the experiments compare steady "
+                "states at constant voltages u_c)",
+            )
+    if out.problems:
+        raise LogFormatError(folder, out.problems)
+    assert info is not None and rows is not None
+    runs = []
+    for r in rows:
+        arrays, channels = logs[r.row]
+        runs.append(
+            Run(
+                run=r.run,
+                file=str(r.file),
+                purpose=r.purpose,
+                start=r.start,
+                u_c=r.u_c,
+                order=r.row,
+                started_at=r.started_at,
+                channels=channels,
+                extra=r.extra,
+                path=folder / str(r.file),
+                **arrays,
+            )
+        )
+    return Condition(info=info, runs=tuple(runs))
+
+
+def _settings(
+    settings: LoaderSettings | Mapping[str, Any] | None, options: Mapping[str, Any]
+) -> LoaderSettings:
+    names = {f.name for f in dataclasses.fields(LoaderSettings)}
+    unknown = sorted(set(options) - names)
+    if unknown:
+        raise TypeError(
+            f"load_condition got unknown option(s) {unknown}; expected: {sorted(names)}"
+        )
+    if settings is None:
+        if "u_range" not in options:
+            raise ValueError(
+                "load_condition needs u_range = (u_min, u_max), the amplifier's "
+                "range in V (from config), or a LoaderSettings"
+            )
+        return LoaderSettings(**options)
+    if not isinstance(settings, LoaderSettings):
+        settings = LoaderSettings.from_mapping(settings)
+    return dataclasses.replace(settings, **options) if options else settings
+
+
+# -- writers -------------------------------------------------------------------------------------
+def write_run_csv(
+    path: str | Path,
+    t: npt.ArrayLike,
+    u: npt.ArrayLike,
+    theta_u: npt.ArrayLike,
+    theta_l: npt.ArrayLike,
+    *,
+    channels: Mapping[str, npt.ArrayLike] | None = None,
+    float_format: str = "%.10g",
+) -> Path:
+    """Write one log: header ``t,u,theta_u,theta_l[,channels...]``, one sample per line.
+
+    Gzipped when ``path`` ends in ``.gz`` (``mtime=0``, no name in the header), so equal inputs
+    give equal bytes. Values are written as given (NaN included): validation is the loader's
+    job, and tests write bad files on purpose. ``"%.10g"`` keeps 1 us at t = 1000 s and well
+    under one count of a 10^5 counts/rev encoder at 10^4 rad.
+    """
+    path = Path(path)
+    columns = {"t": t, "u": u, "theta_u": theta_u, "theta_l": theta_l, **dict(channels or {})}
+    data = [np.asarray(v, dtype=np.float64) for v in columns.values()]
+    n = data[0].shape
+    if any(v.ndim != 1 or v.shape != n for v in data):
+        raise ValueError(
+            f"all columns must be 1-D of equal length, got shapes "
+            f"{ {k: np.shape(v) for k, v in columns.items()} }"
+        )
+    line = ",".join([float_format] * len(data)) + "\n"
+    body = "".join([line % row for row in zip(*(v.tolist() for v in data), strict=True)])
+    raw = (",".join(columns) + "\n" + body).encode("ascii")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.name.endswith(".gz"):
+        raw = gzip.compress(raw, compresslevel=6, mtime=0)
+    path.write_bytes(raw)
+    return path
+
+
+class _Dumper(yaml.SafeDumper):
+    """Safe YAML with tuples as flow sequences: ``temperature_C: [25.0, 30.0]``."""
+
+
+_Dumper.add_representer(
+    tuple, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v, flow_style=True)
+)
+
+
+def write_condition(
+    folder: str | Path, info: ConditionInfo, runs: Sequence[Run], *, float_format: str = "%.10g"
+) -> Path:
+    """Write a condition folder: ``condition.yaml``, ``runs.csv`` and each run's log.
+
+    Runs are written in the given order (which becomes the recorded order; ``Run.order`` is
+    ignored). The folder should be named ``info.id`` for the loader to accept it; files already
+    in the folder are left alone (a stale log would then be reported as unlisted).
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    meta: dict[str, Any] = {
+        "id": info.id,
+        "normal_force_N": float(info.normal_force_N),
+        "temperature_C": (float(info.temperature_C[0]), float(info.temperature_C[1])),
+        "lubricant": info.lubricant,
+        "known": {str(k): float(v) for k, v in info.known.items()},
+        "notes": info.notes,
+        **info.extra,
+    }
+    (folder / CONDITION_FILE).write_text(
+        yaml.dump(meta, Dumper=_Dumper, sort_keys=False, allow_unicode=True), encoding="utf-8"
+    )
+    header = list(MANIFEST_COLUMNS)
+    if any(r.started_at for r in runs):
+        header.append("started_at")
+    for r in runs:
+        header += [k for k in r.extra if k not in header]
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    for r in runs:
+        rec = {
+            "run": r.run,
+            "file": r.file,
+            "purpose": r.purpose,
+            "u_c": "" if r.u_c is None else repr(float(r.u_c)),
+            "start": r.start,
+            "started_at": r.started_at or "",
+            **r.extra,
+        }
+        writer.writerow([rec.get(h, "") for h in header])
+    (folder / MANIFEST_FILE).write_text(buf.getvalue(), encoding="utf-8")
+    for r in runs:
+        write_run_csv(
+            folder / r.file,
+            r.t,
+            r.u,
+            r.theta_u,
+            r.theta_l,
+            channels=r.channels,
+            float_format=float_format,
+        )
+    return folder

@@ -1,0 +1,340 @@
+"""The virtual set-up: a digital copy of the drill-string rig that writes measured logs.
+
+It is the model of :mod:`stickslip.simulate` plus what a real laboratory adds:
+
+**Sensing** (:class:`Sensing`)
+    Incremental encoders on both discs (``counts_per_rev``; the reading is
+    ``q floor(theta/q + phase)``, ``q = 2 pi / counts``, with a random sub-count phase per run,
+    so angles are quantised, continuous and start near 0); a fixed sample rate; a DAC that
+    quantises the commanded voltage (``dac_bits`` over the amplifier's range) and an amplifier
+    that clips it to ``u_range`` and adds white noise of standard deviation ``u_noise_V``, held
+    over each sample interval. The log's ``u`` column is the *commanded* (quantised, clipped)
+    voltage; the noise acts on the rig but is not in the log, as in a lab that logs its set-point.
+
+**Protocols** (:class:`Protocol`)
+    Identification runs: a voltage staircase up and down from rest and a few constant-voltage
+    runs from rest. Steady-state runs: a ``u_c`` grid, each from rest and spun up (a few seconds
+    at ``spin_up_u``, then the step to ``u_c``), long enough to settle. Runs are recorded one
+    after another with a pause in between; friction states with memory across runs (the oil's
+    temperature) carry over, cooling during the pause.
+
+**Physical effects the paper's model lacks** (:data:`EFFECTS`, one ``strength`` each)
+    ``position_friction``  normal-force ripple / brake-disc run-out: the lower-disc friction is
+                           multiplied by ``1 + strength cos(theta_l + phase)`` [-]
+    ``frictional_memory``  friction lag: the Stribeck part sees the velocity filtered with time
+                           constant ``strength`` [s] (``tau dv_f/dt = omega_l - v_f``)
+    ``dwell_stiction``     static friction grows while sticking towards ``T_sl (1 + strength)``
+                           with time constant 2 s and decays within 0.02 s of slipping [-]
+    ``thermal_drift``      the oil warms with the lower-disc friction power
+                           (``C dTheta/dt = T_fl omega_l - h dTheta``, C = 30 J/K, h = 0.05 W/K,
+                           10 min time constant); viscous friction falls as ``exp(-strength
+                           dTheta)`` and the Stribeck velocity rises as ``exp(+strength dTheta)``
+                           [1/K], over a run and across runs
+    ``string_damping``     a viscous torque ``strength (omega_l - omega_u)`` in the string, on
+                           both discs [N m s/rad]
+    The equations are those of :class:`stickslip.model.ExtendedStribeck`.
+
+Everything is deterministic given the seed: each condition draws from its own generator,
+seeded by the global seed and the condition's id. The ground truth (parameters, effect and
+strength) is written apart from the logs (``truth/<condition>.json``); the pipeline never reads
+it.
+
+Command line: ``python -m stickslip.rig SPEC.yaml --out data/raw --truth data/truth``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import zlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+from .logs import ConditionInfo, Run, write_condition
+from .model import NOMINAL, ExtendedStribeck, Parameters, parameter_set
+from .simulate import State, VoltageSchedule, simulate
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Effect name -> (what ``strength`` means, unit).
+EFFECTS: dict[str, tuple[str, str]] = {
+    "none": ("no hidden effect", "-"),
+    "position_friction": ("relative amplitude of the friction ripple over one revolution", "-"),
+    "frictional_memory": ("time lag of the velocity in the Stribeck part", "s"),
+    "dwell_stiction": ("relative growth of the static friction while sticking", "-"),
+    "thermal_drift": ("viscosity drop per kelvin of oil warming", "1/K"),
+    "string_damping": ("viscous damping in the string", "N m s/rad"),
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Sensing:
+    """Encoders, sampling, DAC and amplifier (see module docstring)."""
+
+    counts_per_rev_upper: int = 2000
+    counts_per_rev_lower: int = 2000
+    sample_rate_Hz: float = 200.0
+    u_range: tuple[float, float] = (-10.0, 10.0)
+    dac_bits: int = 12
+    u_noise_V: float = 0.005
+
+    @property
+    def u_quantum(self) -> float:
+        return (self.u_range[1] - self.u_range[0]) / 2**self.dac_bits
+
+
+@dataclass(frozen=True, slots=True)
+class Protocol:
+    """The runs recorded per condition, in this order: identification, then steady state.
+
+    Voltages [V], durations [s]. Steady-state runs go through the ``u_c`` grid once from rest
+    and once spun up, interleaved (rest, spun_up, rest, ...) in increasing ``u_c``.
+    """
+
+    staircase_levels: tuple[float, ...] = (0.4, 0.8, 1.2, 1.6, 2.0, 2.5, 3.0, 3.5, 4.0)
+    staircase_dwell_s: float = 12.0
+    constant_u: tuple[float, ...] = (0.6, 1.5, 3.0)
+    constant_duration_s: float = 40.0
+    steady_u_c: tuple[float, ...] = (0.3, 0.6, 0.9, 1.2, 1.5, 1.8, 2.1, 2.4, 2.7, 3.0, 3.4,
+                                     3.8, 4.3, 5.0)
+    steady_duration_s: float = 60.0
+    spin_up_u: float = 6.0
+    spin_up_s: float = 8.0
+    pause_s: float = 120.0
+
+
+@dataclass(frozen=True, slots=True)
+class Effect:
+    """One hidden physical effect and its strength (units in :data:`EFFECTS`)."""
+
+    name: str = "none"
+    strength: float = 0.0
+    phase: float = 0.0  # position_friction only [rad]
+
+    def __post_init__(self) -> None:
+        if self.name not in EFFECTS:
+            raise ValueError(f"unknown effect {self.name!r}; known: {sorted(EFFECTS)}")
+        if self.strength < 0.0:
+            raise ValueError(f"effect strength must be >= 0, got {self.strength}")
+
+    def apply(self, params: Parameters) -> tuple[Parameters, ExtendedStribeck]:
+        """The true parameter set and lower-disc law with this effect built in."""
+        base = params.lower_friction
+        kw: dict[str, float] = {}
+        if self.name == "position_friction":
+            kw = {"ripple": self.strength, "ripple_phase": self.phase}
+        elif self.name == "frictional_memory":
+            kw = {"memory_tau": self.strength}
+        elif self.name == "dwell_stiction":
+            kw = {"dwell_gain": self.strength * base.T_sl, "dwell_tau": 2.0,
+                  "dwell_reset_tau": 0.02}
+        elif self.name == "thermal_drift":
+            kw = {"thermal_beta": self.strength, "thermal_C": 30.0, "thermal_h": 0.05}
+        elif self.name == "string_damping":
+            params = params.replace(c_theta=self.strength)
+        return params, ExtendedStribeck.from_law(base, **kw)
+
+
+@dataclass(frozen=True, slots=True)
+class ConditionSpec:
+    """One condition of the virtual set-up: its metadata and its true model."""
+
+    info: ConditionInfo
+    params: Parameters
+    effect: Effect = field(default_factory=Effect)
+
+
+@dataclass(frozen=True, slots=True)
+class RecordedRun:
+    """A run as the rig recorded it: the log's run plus what the lab could not see."""
+
+    run: Run
+    true_u: FloatArray  # applied voltage, noise included [V]
+    final_friction_state: tuple[float, ...]
+
+
+def _seed_for(seed: int, condition_id: str) -> np.random.Generator:
+    return np.random.default_rng([int(seed), zlib.crc32(condition_id.encode())])
+
+
+def _encoder(theta: FloatArray, counts: int, phase: float) -> FloatArray:
+    q = 2.0 * np.pi / counts
+    return q * np.floor(theta / q + phase)
+
+
+def _schedule_plan(protocol: Protocol) -> list[dict[str, Any]]:
+    """The runs of one condition as (name, purpose, start, voltage steps, duration)."""
+    plan: list[dict[str, Any]] = []
+    levels = list(protocol.staircase_levels)
+    stairs = levels + levels[-2::-1]
+    dwell = protocol.staircase_dwell_s
+    plan.append({"run": "id_staircase", "purpose": "identification", "start": "rest",
+                 "times": [i * dwell for i in range(len(stairs))], "values": stairs,
+                 "duration": dwell * len(stairs), "u_c": None})
+    for k, u in enumerate(protocol.constant_u, start=1):
+        plan.append({"run": f"id_const_{k:02d}", "purpose": "identification", "start": "rest",
+                     "times": [0.0], "values": [u], "duration": protocol.constant_duration_s,
+                     "u_c": None})
+    for k, u_c in enumerate(protocol.steady_u_c, start=1):
+        plan.append({"run": f"ss_{k:02d}_rest", "purpose": "steady_state", "start": "rest",
+                     "times": [0.0], "values": [u_c], "duration": protocol.steady_duration_s,
+                     "u_c": u_c})
+        plan.append({"run": f"ss_{k:02d}_spun", "purpose": "steady_state", "start": "spun_up",
+                     "times": [0.0, protocol.spin_up_s], "values": [protocol.spin_up_u, u_c],
+                     "duration": protocol.spin_up_s + protocol.steady_duration_s, "u_c": u_c})
+    return plan
+
+
+def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, seed: int,
+                     start_time: datetime = datetime(2026, 1, 5, 9, 0, 0)
+                     ) -> list[RecordedRun]:
+    """Run the protocol on the virtual set-up of one condition; returns the runs in order."""
+    rng = _seed_for(seed, spec.info.id)
+    params, lower = spec.effect.apply(spec.params)
+    dt = 1.0 / sensing.sample_rate_Hz
+    lo, hi = sensing.u_range
+    q_u = sensing.u_quantum
+    z_l = (0.0,) * lower.n_states
+    clock = start_time
+    out: list[RecordedRun] = []
+    for item in _schedule_plan(protocol):
+        n = int(round(item["duration"] / dt)) + 1
+        t = np.arange(n) * dt
+        commanded = VoltageSchedule.steps(item["times"], item["values"])(t)
+        commanded = np.clip(np.round(commanded / q_u) * q_u, lo, hi)  # DAC, amplifier limits
+        applied = commanded + sensing.u_noise_V * rng.standard_normal(n)
+        schedule = VoltageSchedule.steps(t, applied)
+        res = simulate(params, schedule, t, lower=lower, initial=State(z_l=z_l))
+        if not res.success:
+            raise RuntimeError(f"{spec.info.id}/{item['run']}: simulation failed: {res.message}")
+        phases = rng.uniform(0.0, 1.0, 2)
+        run = Run(
+            run=item["run"], file=f"{item['run']}.csv.gz", purpose=item["purpose"],
+            start=item["start"], t=t, u=commanded,
+            theta_u=_encoder(res.theta_u, sensing.counts_per_rev_upper, phases[0]),
+            theta_l=_encoder(res.theta_l, sensing.counts_per_rev_lower, phases[1]),
+            u_c=item["u_c"], started_at=clock.isoformat(timespec="seconds"),
+        )
+        z_l = _between_runs(lower, res.final_state.z_l, protocol.pause_s)
+        out.append(RecordedRun(run, applied, tuple(res.final_state.z_l)))
+        clock += timedelta(seconds=item["duration"] + protocol.pause_s)
+    return out
+
+
+def _between_runs(law: ExtendedStribeck, z: Sequence[float], pause: float) -> tuple[float, ...]:
+    """Friction states after a pause at rest: the oil cools, memory and dwell settle."""
+    if not z:
+        return ()
+    v_f, _, d_theta = z
+    cooling = np.exp(-law.thermal_h / law.thermal_C * pause)
+    dwell = law.dwell_gain * (1.0 - np.exp(-pause / law.dwell_tau))
+    return (0.0, float(dwell), float(d_theta * cooling))
+
+
+# ---------------------------------------------------------------------------------------------
+# Specification file and command line
+# ---------------------------------------------------------------------------------------------
+def _dataclass_from(cls, mapping: Mapping[str, Any] | None, where: str):
+    mapping = dict(mapping or {})
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = set(mapping) - names
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; expected {sorted(names)}")
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in mapping.items()})
+
+
+def read_spec(path: str | Path) -> tuple[int, Sensing, Protocol, list[ConditionSpec]]:
+    """Read a virtual set-up specification (YAML; see ``data/virtual_setup.yaml``)."""
+    path = Path(path)
+    spec = yaml.safe_load(path.read_text())
+    sensing = _dataclass_from(Sensing, spec.get("sensing"), f"{path}: sensing")
+    protocol = _dataclass_from(Protocol, spec.get("protocol"), f"{path}: protocol")
+    base = parameter_set(spec.get("mechanics", "nominal"))
+    conditions = []
+    for entry in spec["conditions"]:
+        where = f"{path}: condition {entry.get('id')!r}"
+        friction = entry.get("lower_friction", {})
+        unknown = set(friction) - {"T_sl", "T_cl", "omega_sl", "delta_sl", "b_l"}
+        if unknown:
+            raise ValueError(f"{where}: unknown lower_friction key(s) {sorted(unknown)}")
+        params = base.replace(**friction, name=str(entry["id"]))
+        info = ConditionInfo(
+            id=str(entry["id"]), normal_force_N=float(entry["normal_force_N"]),
+            temperature_C=tuple(float(x) for x in entry["temperature_C"]),
+            lubricant=str(entry.get("lubricant", "ondina oil 68")),
+            known={k: float(getattr(params, k)) for k in entry.get("known", ["k_m"])},
+            notes=str(entry.get("notes", "")),
+        )
+        effect = _dataclass_from(Effect, entry.get("effect"), f"{where}: effect")
+        conditions.append(ConditionSpec(info, params, effect))
+    return int(spec.get("seed", 0)), sensing, protocol, conditions
+
+
+def truth_record(spec: ConditionSpec, seed: int, sensing: Sensing, protocol: Protocol,
+                 runs: Sequence[RecordedRun]) -> dict[str, Any]:
+    """The ground truth of one condition (never read by the pipeline)."""
+    params, lower = spec.effect.apply(spec.params)
+    return {
+        "condition": spec.info.id,
+        "seed": seed,
+        "parameters": params.to_documented_dict()["parameters"],
+        "lower_friction_law": {"class": type(lower).__name__,
+                               **{f.name: getattr(lower, f.name)
+                                  for f in dataclasses.fields(lower)}},
+        "effect": {"name": spec.effect.name, "strength": spec.effect.strength,
+                   "unit": EFFECTS[spec.effect.name][1],
+                   "meaning": EFFECTS[spec.effect.name][0], "phase": spec.effect.phase},
+        "sensing": dataclasses.asdict(sensing),
+        "protocol": dataclasses.asdict(protocol),
+        "final_friction_state": {r.run.run: list(r.final_friction_state) for r in runs},
+    }
+
+
+def generate(spec_path: str | Path, out_dir: str | Path, truth_dir: str | Path,
+             only: Sequence[str] | None = None) -> list[Path]:
+    """Write every condition of a specification: logs to ``out_dir``, truth to ``truth_dir``."""
+    seed, sensing, protocol, conditions = read_spec(spec_path)
+    written = []
+    for spec in conditions:
+        if only and spec.info.id not in only:
+            continue
+        runs = record_condition(spec, sensing, protocol, seed)
+        folder = Path(out_dir) / spec.info.id
+        if folder.exists():  # stale logs would be reported as unlisted files
+            for old in folder.rglob("*.csv*"):
+                old.unlink()
+        write_condition(folder, spec.info, [r.run for r in runs], float_format="%.6f")
+        truth = Path(truth_dir) / f"{spec.info.id}.json"
+        truth.parent.mkdir(parents=True, exist_ok=True)
+        truth.write_text(json.dumps(truth_record(spec, seed, sensing, protocol, runs),
+                                    indent=2) + "\n")
+        written.append(folder)
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m stickslip.rig",
+                                     description="Record logs on the virtual drill-string set-up.")
+    parser.add_argument("spec", help="specification YAML (e.g. data/virtual_setup.yaml)")
+    parser.add_argument("--out", default="data/raw", help="where condition folders go")
+    parser.add_argument("--truth", default="data/truth", help="where the ground truth goes")
+    parser.add_argument("--only", nargs="*", help="condition ids to (re)generate")
+    args = parser.parse_args(argv)
+    for folder in generate(args.spec, args.out, args.truth, args.only):
+        print(f"wrote {folder}")
+
+
+if __name__ == "__main__":
+    main()
+
+
+__all__ = ["EFFECTS", "NOMINAL", "ConditionSpec", "Effect", "Protocol", "RecordedRun",
+           "Sensing", "generate", "read_spec", "record_condition", "truth_record"]
