@@ -1,0 +1,180 @@
+"""Figures of the stickslip project, in one visual style.
+
+Every plotting function here returns a :class:`matplotlib.figure.Figure` and never touches
+pyplot's global state: figures are built from :class:`~matplotlib.figure.Figure` directly, inside
+:func:`style` (the project's rc settings), so a script or a notebook decides where a figure goes
+(:func:`save_figure`, :func:`stickslip.report.figure_html`). Axes are labelled with the quantity,
+its symbol and its unit, as ``"friction torque $T_{fu}$ [N m]"``.
+
+Adding a figure: write a function that opens with ``with style():``, creates the figure with
+:func:`new_figure`, takes its colours from :data:`COLORS` and labels every axis with :func:`label`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from .model import FrictionLaw, Parameters, friction_torque
+
+#: The project's rc settings (applied by :func:`style`).
+STYLE: dict[str, Any] = {
+    "font.family": "DejaVu Sans",
+    "font.size": 9.0,
+    "axes.titlesize": 10.0,
+    "axes.titleweight": "bold",
+    "axes.labelsize": 9.0,
+    "axes.grid": True,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.axisbelow": True,
+    "grid.color": "#d9d9d9",
+    "grid.linewidth": 0.6,
+    "lines.linewidth": 1.6,
+    "legend.fontsize": 8.0,
+    "legend.frameon": False,
+    "xtick.labelsize": 8.0,
+    "ytick.labelsize": 8.0,
+    "figure.dpi": 100.0,
+    "savefig.dpi": 150.0,
+    "mathtext.fontset": "dejavusans",
+}
+
+#: Colours by role, so that the same thing has the same colour in every figure.
+COLORS: dict[str, str] = {
+    "upper": "#1f5fa8",  # upper disc
+    "lower": "#c0392b",  # lower disc
+    "static": "#404040",  # set-valued part of a friction law (omega = 0)
+    "model": "#2c3e50",
+    "measured": "#7f8c8d",
+    "accent": "#e67e22",
+}
+
+#: Default size of a single panel [inch].
+PANEL_SIZE: tuple[float, float] = (3.6, 2.8)
+
+#: Default resolution of saved figures [dots per inch].
+DPI = 150
+
+
+@contextmanager
+def style() -> Iterator[None]:
+    """Context in which figures get the project's style (:data:`STYLE`)."""
+    with mpl.rc_context(STYLE):
+        yield
+
+
+def new_figure(nrows: int = 1, ncols: int = 1, **subplots_kw: Any) -> tuple[Figure, np.ndarray]:
+    """A constrained-layout :class:`Figure` of ``nrows x ncols`` panels of :data:`PANEL_SIZE`.
+
+    Returns the figure and a 2-D array of its axes. Call inside :func:`style`.
+    """
+    width, height = PANEL_SIZE
+    fig = Figure(figsize=(width * ncols, height * nrows), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False, **subplots_kw)
+    return fig, axes
+
+
+def label(quantity: str, unit: str | None = None) -> str:
+    """Axis label ``"quantity [unit]"``; ``unit`` ``None`` or ``"-"`` means dimensionless."""
+    if unit is None or unit in ("", "-"):
+        return f"{quantity} [-]"
+    return f"{quantity} [{unit}]"
+
+
+def save_figure(fig: Figure, path: str | Path, dpi: float = DPI) -> Path:
+    """Write ``fig`` as PNG (or the format of ``path``'s suffix); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+def plot_friction_law(
+    ax: Axes,
+    law: FrictionLaw,
+    omega_max: float,
+    *,
+    color: str,
+    n: int = 801,
+    disc_label: str = "",
+) -> None:
+    """Draw the set-valued friction law (eq. 2) of one disc on ``ax``.
+
+    The slip branches ``T_c(omega) sgn(omega)`` for ``omega`` in ``[-omega_max, 0)`` and
+    ``(0, omega_max]`` (:func:`stickslip.model.friction_torque`), joined by the vertical segment
+    at ``omega = 0`` that is the static interval ``[-T_c(0-), T_c(0+)]``
+    (``law.static_limits()``).
+    """
+    if not omega_max > 0.0:
+        raise ValueError(f"omega_max must be > 0 rad/s, got {omega_max!r}")
+    tiny = np.nextafter(0.0, 1.0)
+    positive = np.linspace(0.0, omega_max, n)
+    positive[0] = tiny  # the branch's limit at 0+, T_c(0+)
+    negative = -positive[::-1]
+    low, high = law.static_limits()
+    ax.plot(positive, friction_torque(law, positive), color=color, label=disc_label or None)
+    ax.plot(negative, friction_torque(law, negative), color=color)
+    ax.plot(
+        [0.0, 0.0],
+        [low, high],
+        color=COLORS["static"],
+        linewidth=2.2,
+        solid_capstyle="butt",
+        label=r"static interval at $\omega = 0$: $[-T_c(0^-),\ T_c(0^+)]$",
+    )
+    ax.plot(
+        [0.0, 0.0],
+        [low, high],
+        linestyle="none",
+        marker="o",
+        markersize=3.5,
+        color=COLORS["static"],
+    )
+    ax.axhline(0.0, color="black", linewidth=0.6, zorder=1)
+    ax.axvline(0.0, color="black", linewidth=0.6, zorder=1)
+    ax.set_xlim(-omega_max, omega_max)
+
+
+def plot_friction_laws(params: Parameters, omega_max: float = 4.0, n: int = 801) -> Figure:
+    """Fig. 5 of the paper: the friction models of the upper (a) and lower (b) disc.
+
+    Parameters
+    ----------
+    params
+        The parameter set; its ``upper_friction`` (eq. 3) and ``lower_friction`` (eq. 4) laws
+        are drawn.
+    omega_max
+        Half-width of the velocity range ``[-omega_max, omega_max]`` [rad/s].
+    n
+        Number of velocity samples on each slip branch.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels; the static intervals at ``omega = 0`` are drawn as vertical segments.
+    """
+    with style():
+        fig, axes = new_figure(1, 2)
+        panels = (
+            ("upper", params.upper_friction, r"$\omega_u$", r"$T_{fu}$", "(a) upper disc"),
+            ("lower", params.lower_friction, r"$\omega_l$", r"$T_{fl}$", "(b) lower disc"),
+        )
+        for ax, (disc, law, omega_sym, torque_sym, title) in zip(axes[0], panels, strict=True):
+            plot_friction_law(
+                ax, law, omega_max, color=COLORS[disc], n=n, disc_label=f"{torque_sym}, slipping"
+            )
+            ax.set_title(title, loc="left")
+            ax.set_xlabel(label(f"angular velocity {omega_sym}", "rad/s"))
+            ax.set_ylabel(label(f"friction torque {torque_sym}", "N m"))
+        handles = [axes[0, 0].get_lines()[0], axes[0, 1].get_lines()[0], axes[0, 0].get_lines()[2]]
+        fig.legend(handles=handles, loc="outside lower center", ncols=len(handles))
+        fig.suptitle(f"Friction models, parameter set '{params.name}' (eqs. 2-4)")
+    return fig

@@ -1,0 +1,165 @@
+# Helpers shared by the .smk files: parameter sets, wildcard constraints, the package's source
+# files (inputs of every job that runs package code), params and the report's section files.
+# No rules are defined here (Snakemake's linter wants functions and rules in separate files).
+
+import ast
+import copy
+import importlib.util
+import re
+from pathlib import Path
+
+from stickslip.model import PARAMETER_SETS as BUILTIN_PARAMETER_SETS
+from stickslip.model import parameter_set
+
+PARAMETER_FILE_SUFFIXES = (".yaml", ".yml", ".json")
+
+# ---------------------------------------------------------------------------------------------
+# Parameter sets
+# ---------------------------------------------------------------------------------------------
+#: Names of the configured parameter sets, in config order.
+PARAMETER_SETS = list(config["parameter_sets"])
+
+
+def check_config(cfg):
+    """Checks the schema cannot express; raise with the key to fix."""
+    amp = cfg["amplifier"]
+    if not amp["u_min"] < amp["u_max"]:
+        raise ValueError(
+            f"config: amplifier.u_min ({amp['u_min']} V) must be below amplifier.u_max "
+            f"({amp['u_max']} V)"
+        )
+    for name, spec in cfg["parameter_sets"].items():
+        if isinstance(spec, str):
+            if spec not in BUILTIN_PARAMETER_SETS and not spec.endswith(
+                PARAMETER_FILE_SUFFIXES
+            ):
+                raise ValueError(
+                    f"config: parameter_sets.{name} = {spec!r} is neither a built-in parameter set "
+                    f"({', '.join(BUILTIN_PARAMETER_SETS)}) nor a parameter file "
+                    f"({', '.join(PARAMETER_FILE_SUFFIXES)})"
+                )
+            # A missing file is an error now: a job whose input cannot be made is otherwise
+            # dropped silently when its output exists, leaving a stale report. Files under
+            # results/ may be made by a rule (an identified parameter set).
+            if (
+                spec not in BUILTIN_PARAMETER_SETS
+                and not spec.startswith("results/")
+                and not Path(spec).is_file()
+            ):
+                raise ValueError(
+                    f"config: parameter_sets.{name}: parameter file {spec!r} not found "
+                    f"(paths are relative to the working directory {Path.cwd()})"
+                )
+        else:
+            # A mapping is resolved now, so that an impossible set fails before any job runs.
+            try:
+                parameter_set(spec, name=name)
+            except ValueError as err:
+                raise ValueError(f"config: parameter_sets.{name}: {err}") from None
+
+
+check_config(config)
+
+
+wildcard_constraints:
+    parameter_set="|".join(re.escape(name) for name in PARAMETER_SETS),
+
+
+def parameter_spec(wildcards):
+    """The config spec of a parameter set (params of the rules that resolve it)."""
+    return copy.deepcopy(config["parameter_sets"][wildcards.parameter_set])
+
+
+def parameter_file(wildcards):
+    """The parameter file of a set given by path (an input, so edits rerun); else nothing."""
+    spec = config["parameter_sets"][wildcards.parameter_set]
+    if isinstance(spec, str) and spec not in BUILTIN_PARAMETER_SETS:
+        return [spec]
+    return []
+
+
+# ---------------------------------------------------------------------------------------------
+# Package sources: Snakemake does not rerun a script job when the package code it calls changes,
+# so the jobs take the package's source files as inputs (mtime trigger).
+# ---------------------------------------------------------------------------------------------
+PACKAGE = "stickslip"
+PACKAGE_DIR = Path(importlib.util.find_spec(PACKAGE).origin).parent
+
+
+def _module_file(module):
+    spec = importlib.util.find_spec(f"{PACKAGE}.{module}")
+    if spec is None or spec.origin is None:
+        raise ValueError(
+            f"module {PACKAGE}.{module} not found (looked in {PACKAGE_DIR})"
+        )
+    return Path(spec.origin)
+
+
+def _package_imports(path):
+    """Names of the stickslip modules that the source file ``path`` imports."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.startswith(f"{PACKAGE}."):
+                    found.add(alias.name.removeprefix(f"{PACKAGE}."))
+        elif isinstance(node, ast.ImportFrom):
+            if node.level > 0:  # relative: from .model import ... / from . import model
+                base = node.module
+            elif node.module == PACKAGE or (node.module or "").startswith(
+                f"{PACKAGE}."
+            ):
+                base = node.module.removeprefix(PACKAGE).lstrip(".") or None
+            else:
+                continue
+            if base:
+                found.add(base)
+            else:
+                found.update(alias.name for alias in node.names)
+    return {name for name in found if importlib.util.find_spec(f"{PACKAGE}.{name}")}
+
+
+def package_sources(*modules, templates=False):
+    """Source files of the package modules ``modules`` and of every package module they import
+    (transitively), plus ``__init__.py`` and, if ``templates``, the report templates.
+
+    Without ``modules``: every ``*.py`` file of the package, and the templates.
+    """
+    if not modules:
+        files = set(PACKAGE_DIR.rglob("*.py"))
+        templates = True
+    else:
+        files, todo = set(), list(modules)
+        while todo:
+            path = _module_file(todo.pop())
+            if path not in files:
+                files.add(path)
+                todo.extend(_package_imports(path))
+    files.add(PACKAGE_DIR / "__init__.py")
+    if templates:
+        files.update((PACKAGE_DIR / "templates").glob("*.j2"))
+    return sorted(str(f) for f in files)
+
+
+# ---------------------------------------------------------------------------------------------
+# Params
+# ---------------------------------------------------------------------------------------------
+def report_option(key):
+    """A value of the ``report`` config block (defaults filled in by the schema)."""
+    return config["report"][key]
+
+
+def config_summary():
+    """The configuration as shown in the report's header (a plain copy)."""
+    return copy.deepcopy(dict(config))
+
+
+# ---------------------------------------------------------------------------------------------
+# Report sections: each stage's report rule writes results/report/sections/<stage>.json
+# (stickslip.report.Section.to_json); the report shows them in this order.
+# ---------------------------------------------------------------------------------------------
+REPORT_SECTIONS = ["model"]
+
+
+def report_section_files():
+    return [f"results/report/sections/{name}.json" for name in REPORT_SECTIONS]
