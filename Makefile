@@ -38,7 +38,8 @@ data-check: install
 
 lint: install
 	$(BIN)/ruff check src tests benchmarks workflow/scripts
-	$(BIN)/snakemake --lint
+	# snakemake --lint, accepting only its "no conda environment" lint (see the test)
+	$(BIN)/python -m pytest -q tests/test_workflow.py -k lint
 
 clean:
 	rm -rf results reports logs .snakemake

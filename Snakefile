@@ -14,7 +14,11 @@ validate(config, "workflow/schemas/config.schema.yaml")
 
 
 include: "workflow/rules/common.smk"
+include: "workflow/rules/ingest.smk"
 include: "workflow/rules/thresholds.smk"
+include: "workflow/rules/identify.smk"
+include: "workflow/rules/experiment.smk"
+include: "workflow/rules/continuation.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -39,11 +39,21 @@ def snakemake(*args: str, cwd: Path, timeout: float = 300) -> subprocess.Complet
     )
 
 
-def make_workdir(path: Path, config: dict) -> Path:
-    """A working directory with the repository's workflow (symlinked) and ``config``."""
+#: A small shipped condition, linked into test working directories as their data/raw.
+SMALL_CONDITION = "F7.5N_25-30C"
+
+
+def make_workdir(path: Path, config: dict, conditions: tuple[str, ...] = (SMALL_CONDITION,)
+                 ) -> Path:
+    """A working directory with the repository's workflow (symlinked), ``config``, and a
+    ``data/raw`` holding links to the shipped ``conditions``."""
     path.mkdir(parents=True, exist_ok=True)
     for name in ("Snakefile", "workflow", "profiles"):
         (path / name).symlink_to(REPO / name)
+    raw = path / "data" / "raw"
+    raw.mkdir(parents=True)
+    for name in conditions:
+        (raw / name).symlink_to(REPO / "data" / "raw" / name)
     (path / "config").mkdir()
     (path / "config" / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     return path
@@ -203,3 +213,47 @@ def rerun_sets(workdir: Path) -> set[str]:
     """The parameter sets whose thresholds a dry run would recompute."""
     dry = snakemake("-n", cwd=workdir).stdout
     return set(re.findall(r"output: results/model/([^/]+)/thresholds\.json", dry))
+
+
+# -- invalid conditions ------------------------------------------------------------------------
+def _broken_copy(workdir: Path) -> Path:
+    """A copy of the small condition whose manifest lists a file that is not there."""
+    import shutil
+
+    broken = workdir / "data" / "raw" / "broken"
+    shutil.copytree(REPO / "data" / "raw" / SMALL_CONDITION, broken)
+    (broken / "condition.yaml").write_text(
+        (broken / "condition.yaml").read_text().replace(SMALL_CONDITION, "broken"))
+    (broken / "ss_01_rest.csv.gz").unlink()
+    return broken
+
+
+@pytest.mark.slow
+def test_invalid_condition_is_reported_and_its_stale_results_deleted(tmp_path):
+    workdir = make_workdir(tmp_path / "run", shipped_config())
+    _broken_copy(workdir)
+    stale = workdir / "results" / "broken" / "params.json"
+    stale.parent.mkdir(parents=True)
+    stale.write_text("{}")
+    result = snakemake("--cores", "2", cwd=workdir)
+    assert result.returncode == 0, result.stdout
+    record = json.loads((workdir / "results/broken/ingest.json").read_text())
+    assert not record["valid"]
+    assert any("ss_01_rest.csv.gz" in p and "does not exist" in p for p in record["problems"])
+    assert not stale.exists()
+    html = (workdir / "reports" / "report.html").read_text(encoding="utf-8")
+    assert "REJECTED" in html and "ss_01_rest.csv.gz" in html
+    good = json.loads((workdir / f"results/{SMALL_CONDITION}/ingest.json").read_text())
+    assert good["valid"] and len(good["runs"]) == 32
+
+
+def test_on_invalid_fail_stops_the_run_with_the_loader_message(tmp_path):
+    config = shipped_config()
+    config["data"]["on_invalid"] = "fail"
+    workdir = make_workdir(tmp_path / "run", config, conditions=())
+    _broken_copy(workdir)
+    result = snakemake("--cores", "1", "results/broken/ingest.json", cwd=workdir)
+    assert result.returncode != 0
+    assert "ss_01_rest.csv.gz" in result.stdout and "does not follow the data format" in (
+        result.stdout)
+    assert not (workdir / "results/broken/ingest.json").exists()

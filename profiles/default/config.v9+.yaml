@@ -1,6 +1,5 @@
 # Default workflow profile (used automatically when snakemake runs from the repository root).
 cores: 2
-printshellcmds: true
 show-failed-logs: true
 # Rerun a job when an input is newer (mtime; the package sources are inputs), its params, its
 # input set or its code changed. No software-env trigger: the pipeline runs in the project venv.

@@ -8,6 +8,7 @@ import importlib.util
 import re
 from pathlib import Path
 
+from stickslip.logs import discover_conditions
 from stickslip.model import PARAMETER_SETS as BUILTIN_PARAMETER_SETS
 from stickslip.model import parameter_set
 
@@ -61,8 +62,44 @@ def check_config(cfg):
 check_config(config)
 
 
+# ---------------------------------------------------------------------------------------------
+# Conditions: one sub-folder of data.raw each, found when the workflow starts
+# ---------------------------------------------------------------------------------------------
+RAW = Path(config["data"]["raw"])
+CONDITIONS = discover_conditions(RAW)
+
+
 wildcard_constraints:
     parameter_set="|".join(re.escape(name) for name in PARAMETER_SETS),
+    condition="|".join(re.escape(name) for name in CONDITIONS) or "(?!)",
+
+
+def condition_folder(wildcards):
+    return str(RAW / wildcards.condition)
+
+
+def condition_files(wildcards):
+    """Every file of a condition folder: a changed, added or removed run reruns its jobs."""
+    folder = RAW / wildcards.condition
+    return sorted(str(p) for p in folder.rglob("*") if p.is_file() and not p.name.startswith("."))
+
+
+def loader_settings():
+    """stickslip.logs.LoaderSettings as a mapping (the amplifier gives the voltage range)."""
+    amp = config["amplifier"]
+    return {**config.get("loader", {}), "u_range": [amp["u_min"], amp["u_max"]]}
+
+
+def valid_conditions():
+    """Conditions whose logs passed the loader (evaluated after the ingest checkpoints)."""
+    import json
+
+    valid = []
+    for name in CONDITIONS:
+        record = checkpoints.ingest_condition.get(condition=name).output.record
+        if json.loads(Path(record).read_text())["valid"]:
+            valid.append(name)
+    return valid
 
 
 def parameter_spec(wildcards):
@@ -156,9 +193,10 @@ def config_summary():
 
 # ---------------------------------------------------------------------------------------------
 # Report sections: each stage's report rule writes results/report/sections/<stage>.json
-# (stickslip.report.Section.to_json); the report shows them in this order.
+# (stickslip.report.Section.to_json) and its .smk file appends <stage> here; the report shows
+# them in the order the Snakefile includes the stages.
 # ---------------------------------------------------------------------------------------------
-REPORT_SECTIONS = ["model"]
+REPORT_SECTIONS = []
 
 
 def report_section_files():

@@ -1,5 +1,7 @@
 # Model stage: thresholds of Section 4.1 of the paper (eqs. 7, 10, 11, 16-18) per parameter set.
 
+REPORT_SECTIONS.append("model")
+
 
 rule compute_thresholds:
     input:

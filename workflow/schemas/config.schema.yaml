@@ -65,6 +65,36 @@ properties:
         type: string
         minLength: 1
         description: directory of the raw measurement logs (one sub-directory per condition)
+      on_invalid:
+        type: string
+        enum: [report, fail]
+        default: report
+        description: >-
+          what an invalid condition folder does: `report` lists its problems in the report,
+          deletes its earlier results and analyses the other conditions; `fail` stops the run
+
+  loader:
+    description: >-
+      thresholds of the log loader's plausibility checks (stickslip.logs.LoaderSettings; the
+      voltage range comes from `amplifier`)
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      gap_factor: {type: number, exclusiveMinimum: 1, default: 5.0,
+                   description: "a sampling interval above gap_factor x the median is a gap [-]"}
+      min_duration_s: {type: number, minimum: 0, default: 1.0, description: "shortest run [s]"}
+      min_samples: {type: integer, minimum: 2, default: 100, description: "fewest samples in a run"}
+      u_c_tolerance: {type: number, exclusiveMinimum: 0, default: 0.02,
+                      description: "largest difference final u - u_c of a steady_state run [V]"}
+      final_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1,
+                       description: "end fraction of a run over which its final u is taken [-]"}
+      omega_max_plausible: {type: number, exclusiveMinimum: 0, default: 100.0,
+                            description: "largest plausible disc speed (degrees check) [rad/s]"}
+      speed_window_s: {type: number, exclusiveMinimum: 0, default: 0.02,
+                       description: "window of the speed estimate of the degrees check [s]"}
+      check_degree_quantum: {type: boolean, default: true,
+                             description: "flag increments that are whole multiples of a degree step"}
 
   amplifier:
     type: object

@@ -7,14 +7,9 @@ import logging
 from pathlib import Path
 
 from stickslip.report import model_section
+from stickslip.workflow import setup_logging
 
-logging.basicConfig(
-    filename=snakemake.log[0],
-    filemode="w",
-    level=logging.INFO,
-    format="%(asctime)s %(name)s %(levelname)s: %(message)s",
-)
-logging.captureWarnings(True)
+setup_logging(snakemake.log[0])
 
 names = snakemake.params.parameter_sets
 files = zip(names, snakemake.input.thresholds, strict=True)

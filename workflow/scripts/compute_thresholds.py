@@ -7,14 +7,9 @@ import logging
 
 from stickslip.model import parameter_set
 from stickslip.thresholds import compute_thresholds
+from stickslip.workflow import setup_logging
 
-logging.basicConfig(
-    filename=snakemake.log[0],
-    filemode="w",
-    level=logging.INFO,
-    format="%(asctime)s %(name)s %(levelname)s: %(message)s",
-)
-logging.captureWarnings(True)
+setup_logging(snakemake.log[0])
 
 name = snakemake.wildcards.parameter_set
 params = parameter_set(snakemake.params.spec, name=name)

@@ -6,14 +6,9 @@ import logging
 
 from stickslip.model import Parameters
 from stickslip.plotting import plot_friction_laws, save_figure
+from stickslip.workflow import setup_logging
 
-logging.basicConfig(
-    filename=snakemake.log[0],
-    filemode="w",
-    level=logging.INFO,
-    format="%(asctime)s %(name)s %(levelname)s: %(message)s",
-)
-logging.captureWarnings(True)
+setup_logging(snakemake.log[0])
 
 params = Parameters.load(snakemake.input.parameters)
 fig = plot_friction_laws(params, omega_max=snakemake.params.omega_max)

@@ -5,14 +5,9 @@
 import logging
 
 from stickslip.report import write_report
+from stickslip.workflow import setup_logging
 
-logging.basicConfig(
-    filename=snakemake.log[0],
-    filemode="w",
-    level=logging.INFO,
-    format="%(asctime)s %(name)s %(levelname)s: %(message)s",
-)
-logging.captureWarnings(True)
+setup_logging(snakemake.log[0])
 
 write_report(
     snakemake.output.html,

@@ -1,0 +1,1 @@
+# Continuation stage ([continuation]): equilibria and periodic orbits followed in u_c.

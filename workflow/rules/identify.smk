@@ -1,0 +1,1 @@
+# Identification stage ([identification]): friction and mechanical parameters per condition.
