@@ -27,7 +27,11 @@ INFO = ConditionInfo(id="small", normal_force_N=20.5, temperature_C=(25.0, 30.0)
                      lubricant="ondina oil 68", known={"k_m": NOMINAL.k_m})
 
 
-def _record(effect=Effect(), seed=7, sensing=Sensing()):
+NO_EFFECT = Effect()
+SENSING = Sensing()
+
+
+def _record(effect=NO_EFFECT, seed=7, sensing=SENSING):
     return record_condition(ConditionSpec(INFO, NOMINAL, effect), sensing, SMALL, seed)
 
 
@@ -95,7 +99,8 @@ def test_every_effect_changes_the_recorded_motion(name):
 
 def test_effect_parameters_reach_the_law():
     params, law = Effect("dwell_stiction", 0.25).apply(NOMINAL)
-    assert isinstance(law, ExtendedStribeck) and law.dwell_gain == pytest.approx(0.25 * NOMINAL.T_sl)
+    assert isinstance(law, ExtendedStribeck)
+    assert law.dwell_gain == pytest.approx(0.25 * NOMINAL.T_sl)
     params, law = Effect("string_damping", 0.01).apply(NOMINAL)
     assert params.c_theta == 0.01 and law.memory_tau == 0.0
     with pytest.raises(ValueError, match="unknown effect"):

@@ -449,7 +449,9 @@ def parameter_set(spec: str | dict[str, object], name: str | None = None) -> Par
         base = spec.pop("base", None)
         if base is not None:
             if base not in PARAMETER_SETS:
-                raise ValueError(f"unknown base parameter set {base!r}; known: {list(PARAMETER_SETS)}")
+                raise ValueError(
+                    f"unknown base parameter set {base!r}; known: {list(PARAMETER_SETS)}"
+                )
             merged = PARAMETER_SETS[str(base)].to_dict()
             merged.pop("name")  # a modified set is not the base set
             merged.update(spec)
