@@ -24,6 +24,8 @@ test: install
 
 bench: install
 	$(BIN)/python benchmarks/bench_simulate.py
+	$(BIN)/python benchmarks/bench_identify.py
+	$(BIN)/python benchmarks/bench_continuation.py
 
 # Regenerate the shipped synthetic dataset (data/raw, data/truth) from its specification.
 data: install

@@ -37,12 +37,14 @@ def _record(effect=NO_EFFECT, seed=7, sensing=SENSING):
 
 def test_runs_follow_the_protocol_and_the_encoders_quantise():
     runs = [r.run for r in _record()]
-    assert [r.purpose for r in runs] == ["identification"] * 2 + ["steady_state"] * 4
-    assert [r.start for r in runs[2:]] == ["rest", "spun_up"] * 2
+    assert [r.run for r in runs[:3]] == ["id_staircase", "id_staircase_neg", "id_const_01"]
+    assert [r.purpose for r in runs] == ["identification"] * 3 + ["steady_state"] * 4
+    assert [r.start for r in runs[3:]] == ["rest", "spun_up"] * 2
+    assert runs[1].u.min() == pytest.approx(-1.5, abs=Sensing().u_quantum)
     q = 2 * np.pi / Sensing().counts_per_rev_lower
     steps = np.diff(runs[0].theta_l) / q
     assert np.allclose(steps, np.round(steps), atol=1e-9)
-    spun = runs[3]
+    spun = runs[4]
     assert spun.u.max() == pytest.approx(6.0, abs=Sensing().u_quantum)
     assert spun.u[-1] == pytest.approx(1.0, abs=Sensing().u_quantum)
     # The clock runs on: each run starts after the previous one and its pause.
@@ -69,7 +71,7 @@ def test_round_trip_through_the_loader(tmp_path):
     generate(spec, tmp_path / "raw", tmp_path / "truth")
     cond = load_condition(tmp_path / "raw" / "cond_a", u_range=(-10.0, 10.0))
     assert cond.info.normal_force_N == 18.0 and cond.info.known == {"k_m": NOMINAL.k_m}
-    assert [r.run for r in cond.runs][:2] == ["id_staircase", "id_const_01"]
+    assert [r.run for r in cond.runs][:3] == ["id_staircase", "id_staircase_neg", "id_const_01"]
     assert len(cond.steady_state_runs) == 4
     truth = json.loads((tmp_path / "truth" / "cond_a.json").read_text())
     assert truth["effect"]["name"] == "thermal_drift"

@@ -9,7 +9,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from stickslip.model import NOMINAL, ExtendedStribeck
-from stickslip.simulate import State, VoltageSchedule, simulate
+from stickslip.simulate import PoincareSection, State, VoltageSchedule, flow, simulate
 
 RTOL = 1e-9
 
@@ -263,3 +263,80 @@ def test_thermal_state_integrates_the_lower_friction_power():
     res = simulate(NOMINAL, 1.0, np.linspace(0.0, 60.0, 61), lower=law)
     heat = law.thermal_C * res.z[-1, 2]  # no heat loss: C dTheta = lower friction work
     assert 0.0 < heat < res.work_dissipated[-1]
+
+
+# -- flow(): integration to an event (the shooting of stickslip.continuation) ------------------
+def test_flow_stops_at_the_nth_break_away_as_simulate_switches():
+    t = np.linspace(0.0, 60.0, 6001)
+    res = simulate(NOMINAL, 1.0, t, rtol=RTOL)
+    breaks = res.switches[(res.switches.disc == "lower") & (res.switches.from_mode == 0)]
+    r = flow(NOMINAL, 1.0, State(), t_end=60.0, stop_switch=("lower", 0, 1), switch_count=3,
+             rtol=RTOL)
+    assert r.stopped_by == "switch" and r.t == pytest.approx(breaks.t.iloc[2], rel=1e-12)
+    assert r.state.mode_l == 1 and r.state.omega_l == 0.0
+    # At break-away the string torque equals the static friction level T_sl (eq. 2).
+    assert -NOMINAL.k_theta * r.state.alpha == pytest.approx(NOMINAL.T_sl, rel=1e-12)
+    # The switches on the way are those of simulate(), and the stick time adds up.
+    assert_allclose(r.switch_t, res.switches.t.iloc[:r.switch_t.size], rtol=1e-12)
+    sticks = res.switches[res.switches.disc == "lower"].t.to_numpy()[: 2 * 3]
+    expected = sticks[0] + (sticks[2] - sticks[1]) + (sticks[4] - sticks[3])
+    assert r.stick_time("lower") == pytest.approx(expected, rel=1e-12)
+    assert r.stick_time("upper") == 0.0
+
+
+def test_flow_extrema_and_section_are_exact_on_the_dense_output():
+    t = np.arange(0.0, 40.0, 1e-4)
+    res = simulate(NOMINAL, 1.0, t, rtol=1e-11, atol=1e-13)
+    r = flow(NOMINAL, 1.0, State(), t_end=40.0, rtol=1e-11, atol=1e-13,
+             track=("omega_u", "omega_l", "alpha"))
+    assert r.stopped_by == "t_end" and r.t == 40.0
+    for name, samples in (("omega_u", res.omega_u), ("omega_l", res.omega_l),
+                          ("alpha", res.alpha)):
+        lo, hi = r.extrema[name]
+        assert lo <= samples.min() + 1e-12 and hi >= samples.max() - 1e-12
+        assert hi == pytest.approx(samples.max(), abs=1e-6)  # sampled at 10 kHz
+    # Stop at the first maximum of omega_l: the rate is 0 there and omega_l is the maximum of
+    # the first slip phase.
+    r = flow(NOMINAL, 1.0, State(), t_end=40.0, section=PoincareSection.maximum("omega_l"),
+             rtol=1e-11, atol=1e-13)
+    first_slip = (t < r.t + 1.0) & (t > r.t - 3.0)
+    assert r.stopped_by == "section"
+    assert r.state.omega_l == pytest.approx(res.omega_l[first_slip].max(), abs=1e-7)
+    rate = (-NOMINAL.k_theta * r.state.alpha
+            - NOMINAL.lower_friction.slip_torque(r.state.omega_l, 1)) / NOMINAL.J_A
+    assert abs(rate) < 1e-9
+    # A hyperplane: the first time theta_u reaches 2 rad.
+    r = flow(NOMINAL, 1.0, State(), t_end=40.0,
+             section=PoincareSection.hyperplane({"theta_u": 1.0}, 2.0), rtol=1e-11,
+             atol=1e-13)
+    assert r.state.theta_u == pytest.approx(2.0, abs=1e-12)
+    assert r.t == pytest.approx(np.interp(2.0, res.theta_u, t), abs=1e-3)
+
+
+def test_flow_skips_events_in_t_skip_and_holds_modes():
+    minimum = PoincareSection.minimum("omega_l")
+    start = State(alpha=-1.0, omega_u=2.0, omega_l=2.0)
+    first = flow(NOMINAL, 2.0, start, t_end=50.0, section=minimum, rtol=RTOL)
+    later = flow(NOMINAL, 2.0, start, t_end=50.0, section=minimum, t_skip=first.t + 0.1,
+                 rtol=RTOL)
+    assert later.t > first.t + 0.1
+    # Held in forward slip, the lower disc passes through omega_l = 0 without sticking, its
+    # friction continued smoothly (a "virtual" flow).
+    slowing = State(alpha=0.5, omega_u=0.0, omega_l=0.3, mode_l=1)
+    held = flow(NOMINAL, 0.0, slowing, t_end=2.0, hold=("lower",), rtol=RTOL)
+    free = flow(NOMINAL, 0.0, slowing, t_end=2.0, rtol=RTOL)
+    assert held.extrema["omega_l"][0] < 0.0 and not (held.switch_disc == 1).any()
+    assert (free.switch_disc == 1).any() and free.extrema["omega_l"][0] >= -1e-12
+    with pytest.raises(ValueError, match="hold names discs"):
+        flow(NOMINAL, 1.0, State(), t_end=1.0, hold=("middle",))
+    with pytest.raises(ValueError, match="stop_switch"):
+        flow(NOMINAL, 1.0, State(), t_end=1.0, stop_switch=("lower", 0, 2))
+    with pytest.raises(ValueError, match="unknown state component"):
+        flow(NOMINAL, 1.0, State(), t_end=1.0, track=("omega_x",))
+
+
+def test_flow_tracks_friction_states():
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, thermal_beta=0.02, thermal_C=10.0)
+    r = flow(NOMINAL, 1.0, State(), t_end=30.0, lower=law, track=("z_l2",), rtol=RTOL)
+    res = simulate(NOMINAL, 1.0, np.linspace(0.0, 30.0, 301), lower=law, rtol=RTOL)
+    assert r.extrema["z_l2"][1] == pytest.approx(res.z[:, 2].max(), rel=1e-9)

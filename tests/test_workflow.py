@@ -167,6 +167,7 @@ def test_end_to_end_small_config(tmp_path):
         "from_file": "params/from_file.yaml",
     }
     config["report"] = {"title": "End-to-end test", "friction_omega_max": 3.0}
+    config["continuation"]["friction_variants"] = {}  # tested in test_continuation.py
     make_workdir(workdir, config)
     (workdir / "params").mkdir()
     NOMINAL.replace(b_l=0.05).to_yaml(workdir / "params" / "from_file.yaml")
@@ -176,8 +177,13 @@ def test_end_to_end_small_config(tmp_path):
 
     html = (workdir / "reports" / "report.html").read_text(encoding="utf-8")
     assert "<title>End-to-end test</title>" in html
-    images = re.findall(r'src="data:image/png;base64,[A-Za-z0-9+/=]+"', html)
-    assert len(images) == 3
+    images = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', html)
+    assert len(images) >= 3 and all(len(image) > 1000 for image in images)
+    for name in config["parameter_sets"]:
+        assert f'alt="friction models, {name}"' in html
+    for title in ("Measured data", "Identified models", "Experimental bifurcation diagrams",
+                  "Bifurcation analysis"):
+        assert f">{title}</h2>" in html, title
     assert not re.search(r'(?:src|href)="(?!#|data:)', html)  # self-contained
     for name in config["parameter_sets"]:
         assert f"Parameter set: {name}" in html
@@ -230,7 +236,9 @@ def _broken_copy(workdir: Path) -> Path:
 
 @pytest.mark.slow
 def test_invalid_condition_is_reported_and_its_stale_results_deleted(tmp_path):
-    workdir = make_workdir(tmp_path / "run", shipped_config())
+    config = shipped_config()
+    config["continuation"]["friction_variants"] = {}
+    workdir = make_workdir(tmp_path / "run", config)
     _broken_copy(workdir)
     stale = workdir / "results" / "broken" / "params.json"
     stale.parent.mkdir(parents=True)
@@ -244,7 +252,8 @@ def test_invalid_condition_is_reported_and_its_stale_results_deleted(tmp_path):
     html = (workdir / "reports" / "report.html").read_text(encoding="utf-8")
     assert "REJECTED" in html and "ss_01_rest.csv.gz" in html
     good = json.loads((workdir / f"results/{SMALL_CONDITION}/ingest.json").read_text())
-    assert good["valid"] and len(good["runs"]) == 32
+    listed = (REPO / "data" / "raw" / SMALL_CONDITION / "runs.csv").read_text().splitlines()
+    assert good["valid"] and len(good["runs"]) == len(listed) - 1
 
 
 def test_on_invalid_fail_stops_the_run_with_the_loader_message(tmp_path):

@@ -19,6 +19,7 @@ from typing import Any
 
 import matplotlib as mpl
 import numpy as np
+import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
@@ -177,4 +178,48 @@ def plot_friction_laws(params: Parameters, omega_max: float = 4.0, n: int = 801)
         handles = [axes[0, 0].get_lines()[0], axes[0, 1].get_lines()[0], axes[0, 0].get_lines()[2]]
         fig.legend(handles=handles, loc="outside lower center", ncols=len(handles))
         fig.suptitle(f"Friction models, parameter set '{params.name}' (eqs. 2-4)")
+    return fig
+
+
+def plot_friction_fit(samples: pd.DataFrame, params: Parameters, omega_max: float | None = None
+                      ) -> Figure:
+    """Measured lower-disc friction (weak-form samples) and the identified law (Figs. 5b, 14).
+
+    ``samples`` has columns ``omega_l`` [rad/s] and ``T_fl_measured`` [N m] (see
+    :func:`stickslip.identify.friction_fit_table`).
+    """
+    with style():
+        fig, axes = new_figure(1, 1)
+        fig.set_size_inches(6.0, 3.8)
+        ax = axes.flat[0]
+        w = samples["omega_l"].to_numpy()
+        span = omega_max or max(1.0, float(np.nanmax(np.abs(w))) * 1.05 if w.size else 1.0)
+        ax.plot(w, samples["T_fl_measured"], linestyle="none", marker=".", markersize=2.0,
+                alpha=0.35, color=COLORS["measured"], label="measured (weak-form windows)")
+        plot_friction_law(ax, params.lower_friction, span, color=COLORS["lower"],
+                          disc_label="identified law, eq. (4)")
+        ax.set_xlabel(label(r"angular velocity $\omega_l$", "rad/s"))
+        ax.set_ylabel(label(r"friction torque $T_{fl}$", "N m"))
+        ax.set_title(f"lower disc, {params.name}")
+        ax.legend(loc="lower right", fontsize="small")
+    return fig
+
+
+def plot_lower_friction_comparison(params_by_condition: dict[str, Parameters],
+                                   omega_max: float = 6.0) -> Figure:
+    """All conditions' identified lower-disc friction on one plot (cf. Figs. 14, 17)."""
+    with style():
+        fig, axes = new_figure(1, 1)
+        fig.set_size_inches(6.0, 3.8)
+        ax = axes.flat[0]
+        omega = np.linspace(0.0, omega_max, 600)
+        omega[0] = np.nextafter(0.0, 1.0)
+        cmap = mpl.colormaps["viridis"].resampled(max(2, len(params_by_condition)))
+        for k, (name, p) in enumerate(params_by_condition.items()):
+            ax.plot(omega, p.lower_friction.T_c(omega), color=cmap(k), label=name)
+        ax.set_xlim(0.0, omega_max)
+        ax.set_xlabel(label(r"angular velocity $\omega_l$", "rad/s"))
+        ax.set_ylabel(label(r"friction torque $T_{cl}(\omega_l)$", "N m"))
+        ax.set_title("identified lower-disc friction of all conditions")
+        ax.legend(fontsize="small")
     return fig

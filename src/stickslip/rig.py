@@ -12,9 +12,10 @@ It is the model of :mod:`stickslip.simulate` plus what a real laboratory adds:
     voltage; the noise acts on the rig but is not in the log, as in a lab that logs its set-point.
 
 **Protocols** (:class:`Protocol`)
-    Identification runs: a voltage staircase up and down from rest and a few constant-voltage
-    runs from rest. Steady-state runs: a ``u_c`` grid, each from rest and spun up (a few seconds
-    at ``spin_up_u``, then the step to ``u_c``), long enough to settle. Runs are recorded one
+    Identification runs: a voltage staircase up and down from rest, the same at negative
+    voltages, and a few constant-voltage runs from rest. Steady-state runs: a ``u_c`` grid,
+    each from rest and spun up (a few seconds at ``spin_up_u``, then the step to ``u_c``), long
+    enough to settle. Runs are recorded one
     after another with a pause in between; friction states with memory across runs (the oil's
     temperature) carry over, cooling during the pause.
 
@@ -101,6 +102,9 @@ class Protocol:
 
     staircase_levels: tuple[float, ...] = (0.4, 0.8, 1.2, 1.6, 2.0, 2.5, 3.0, 3.5, 4.0)
     staircase_dwell_s: float = 12.0
+    # The same staircase at negative voltages: it separates the upper disc's asymmetry
+    # (dT_su, db_u), which runs in one direction cannot.
+    negative_staircase: bool = True
     constant_u: tuple[float, ...] = (0.6, 1.5, 3.0)
     constant_duration_s: float = 40.0
     steady_u_c: tuple[float, ...] = (0.3, 0.6, 0.9, 1.2, 1.5, 1.8, 2.1, 2.4, 2.7, 3.0, 3.4,
@@ -179,6 +183,8 @@ def _schedule_plan(protocol: Protocol) -> list[dict[str, Any]]:
     plan.append({"run": "id_staircase", "purpose": "identification", "start": "rest",
                  "times": [i * dwell for i in range(len(stairs))], "values": stairs,
                  "duration": dwell * len(stairs), "u_c": None})
+    if protocol.negative_staircase:
+        plan.append({**plan[0], "run": "id_staircase_neg", "values": [-u for u in stairs]})
     for k, u in enumerate(protocol.constant_u, start=1):
         plan.append({"run": f"id_const_{k:02d}", "purpose": "identification", "start": "rest",
                      "times": [0.0], "values": [u], "duration": protocol.constant_duration_s,

@@ -33,6 +33,22 @@ damping since the start [J]; they are quadratures, left out of the error control
 Adding a friction law: a class in :mod:`stickslip.model` with a new ``kernel_kind``, and a branch
 in :func:`_slip_torque`, :func:`_static_limits` and :func:`_state_derivative` below. The mode
 logic and the state layout need no change.
+
+:func:`flow` runs the same kernel to an *event* instead of a time: the n-th mode switch of a
+given kind (e.g. the lower disc's forward break-away) or the n-th upward crossing of a
+:class:`PoincareSection` (a hyperplane, or where a component's rate vanishes: its extrema),
+located on the dense output like the mode switches; optionally with a disc's mode held (its
+slip branch continued through ``omega = 0``) and with the exact minimum and maximum of chosen
+components. It returns the state at the event: the building block of shooting
+(:mod:`stickslip.continuation`).
+
+Step size and stick phases: while the lower disc sticks, the upper disc and the string form a
+stiff pair (rates ``b_u / J_u`` ~ 5 1/s and ``k_theta / b_u`` ~ 0.03 1/s nominally). Once the
+fast mode has decayed the error control lets the step grow past DOP853's stability limit
+(``|h lambda| ~ 6``, h ~ 2 s), and the error estimate then misses errors of up to ~1e-7 in the
+state at the break-away, whatever ``rtol`` (``solve_ivp`` behaves the same). So the default
+step limit is :func:`stable_max_step`: 3 over the fastest rate of the linearised dynamics
+(0.6 s nominally).
 """
 
 from __future__ import annotations
@@ -333,9 +349,87 @@ def _locate(disc, mode, y_old, F, u, kinds, fparams, z_off, nz, mech, ytmp):
     return b
 
 
+@_jit_inline
+def _section_value(y, f, sec_c, sec_e, sec_d):
+    """``sigma(y) = c . y + e . f(y) - d``: a hyperplane (``e = 0``) or, with ``e`` a unit vector,
+    a component's rate (its zero is that component's extremum)."""
+    acc = -sec_d
+    for i in range(y.shape[0]):
+        acc += sec_c[i] * y[i] + sec_e[i] * f[i]
+    return acc
+
+
+@_jit
+def _probe(kind, idx, sign, x, y_old, F, u, mode_u, mode_l, kinds, fparams, z_off, nz, mech,
+           sec_c, sec_e, sec_d, ytmp, ftmp):
+    """``sign * sigma`` (``kind`` 1) or ``sign * f_idx`` (``kind`` 2) on the dense output at
+    fraction ``x`` of the step; the state there is left in ``ytmp``, its rate in ``ftmp[0]``."""
+    _dense_eval(y_old, F, x, ytmp)
+    _rhs(ytmp, u, mode_u, mode_l, kinds, fparams, z_off, nz, mech, ftmp, 0)
+    if kind == 1:
+        return sign * _section_value(ytmp, ftmp[0], sec_c, sec_e, sec_d)
+    return sign * ftmp[0, idx]
+
+
+@_jit
+def _locate_probe(kind, idx, sign, a, b, ga, gb, y_old, F, u, mode_u, mode_l, kinds, fparams,
+                  z_off, nz, mech, sec_c, sec_e, sec_d, ytmp, ftmp):
+    """Zero of :func:`_probe` in ``[a, b]`` (``ga < 0 <= gb``), Illinois regula falsi as in
+    :func:`_locate`."""
+    side = 0
+    for _ in range(200):
+        if b - a <= 4e-16:
+            break
+        x = (a * gb - b * ga) / (gb - ga)
+        if not (a < x < b):
+            x = 0.5 * (a + b)
+        gx = _probe(kind, idx, sign, x, y_old, F, u, mode_u, mode_l, kinds, fparams, z_off, nz,
+                    mech, sec_c, sec_e, sec_d, ytmp, ftmp)
+        if gx > 0.0:
+            b, gb = x, gx
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        else:
+            a, ga = x, gx
+            if side == -1:
+                gb *= 0.5
+            side = -1
+        if gx == 0.0:
+            return x
+    return b
+
+
+# Stop reasons of _integrate_core.
+_STOP_END, _STOP_SWITCH, _STOP_SECTION = 0, 1, 2
+
+
 @_jit
 def _integrate(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t0, t_end,
                t_eval, rtol, atol, h_max, max_steps, switch_capacity):
+    """Integrate from ``t0`` to ``t_end`` (what :func:`simulate` runs)."""
+    n = y0.shape[0]
+    out = _integrate_core(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t0,
+                          t_end, t_eval, rtol, atol, h_max, max_steps, switch_capacity,
+                          np.zeros(4, dtype=np.int64), np.zeros(n), np.zeros(n), 0.0, 0, 0.0,
+                          np.ones(2, dtype=np.int64), np.zeros(0, dtype=np.int64))
+    return out[:13]
+
+
+@_jit
+def _integrate_core(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t0, t_end,
+                    t_eval, rtol, atol, h_max, max_steps, switch_capacity, stop_switch, sec_c,
+                    sec_e, sec_d, sec_count, t_skip, switching, track):
+    """The integrator, with optional stops, held modes and extremum tracking (:func:`flow`).
+
+    ``stop_switch = [count, disc, from_mode, to_mode]``: stop right after the ``count``-th such
+    mode switch (``count <= 0``: never). ``sec_count > 0``: stop at the ``sec_count``-th upward
+    zero crossing of ``sigma(y) = sec_c . y + sec_e . f(y) - sec_d`` (``f`` the rate in the
+    current modes). Neither counts before ``t0 + t_skip``. ``switching[disc] = 0`` holds that
+    disc's mode (no switch events: a slipping disc keeps its smooth slip branch through
+    ``omega = 0``). ``track``: state components whose minimum and maximum over the run are
+    returned, located at the zeros of their rates on the dense output.
+    """
     n = y0.shape[0]
     n_err = n - 2
     n_eval = t_eval.shape[0]
@@ -357,6 +451,17 @@ def _integrate(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t
     n_rejected = 0
     n_rhs = 0
     status = _OK
+    stop_reason = _STOP_END
+    t_count = t0 + t_skip  # stop events count from here on
+    n_sw_match = 0
+    n_sec = 0
+    n_track = track.shape[0]
+    extrema = np.empty((n_track, 2))
+    for k in range(n_track):
+        extrema[k, 0] = y0[track[k]]
+        extrema[k, 1] = y0[track[k]]
+    y_hi = np.empty(n)  # state and rate at the end of the valid part of a step
+    f_hi = np.empty((1, n))
 
     mode = np.empty(2, dtype=np.int64)
     mode[0] = modes0[0]
@@ -468,6 +573,8 @@ def _integrate(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t
         x_event = 2.0
         disc_event = -1
         for disc in range(2):
+            if switching[disc] == 0:
+                continue
             g_new = _switch_function(disc, mode[disc], y_new, u, kinds, fparams, z_off, nz, mech)
             if g_new > 0.0:
                 if not dense_ready:
@@ -480,7 +587,57 @@ def _integrate(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t
                 if x < x_event:
                     x_event = x
                     disc_event = disc
-        t_reach = t_new if disc_event < 0 else t + x_event * h
+        # The valid part of the step is [0, x_end] (up to a mode switch or a stop).
+        x_end = 1.0 if disc_event < 0 else x_event
+        truncated = disc_event >= 0
+        section_stop = False
+        if sec_count > 0 or n_track > 0:
+            if not dense_ready:
+                _extra_stages(y, u, mode[0], mode[1], K, h, kinds, fparams, z_off, nz, mech,
+                              ytmp)
+                n_rhs += 3
+                _dense_coefficients(y, y_new, fb[0], fb[1], K, h, F)
+                dense_ready = True
+            if truncated:
+                _dense_eval(y, F, x_end, y_hi)
+                _rhs(y_hi, u, mode[0], mode[1], kinds, fparams, z_off, nz, mech, f_hi, 0)
+                n_rhs += 1
+            else:
+                for i in range(n):
+                    y_hi[i] = y_new[i]
+                    f_hi[0, i] = fb[1, i]
+        if sec_count > 0:
+            s0 = _section_value(y, fb[0], sec_c, sec_e, sec_d)
+            s1 = _section_value(y_hi, f_hi[0], sec_c, sec_e, sec_d)
+            if s0 < 0.0 <= s1:
+                x_sec = _locate_probe(1, 0, 1.0, 0.0, x_end, s0, s1, y, F, u, mode[0], mode[1],
+                                      kinds, fparams, z_off, nz, mech, sec_c, sec_e, sec_d,
+                                      ytmp, ftmp)
+                if t + x_sec * h >= t_count:
+                    n_sec += 1
+                    if n_sec >= sec_count:
+                        section_stop = True
+                        truncated = True
+                        x_end = x_sec
+                        _dense_eval(y, F, x_end, y_hi)
+                        _rhs(y_hi, u, mode[0], mode[1], kinds, fparams, z_off, nz, mech, f_hi,
+                             0)
+                        n_rhs += 1
+        for k in range(n_track):
+            c = track[k]
+            d0 = fb[0, c]
+            d1 = f_hi[0, c]
+            if (d0 > 0.0 > d1) or (d0 < 0.0 < d1):
+                sg = -1.0 if d0 > 0.0 else 1.0  # make the probed rate increase through 0
+                x_r = _locate_probe(2, c, sg, 0.0, x_end, sg * d0, sg * d1, y, F, u, mode[0],
+                                    mode[1], kinds, fparams, z_off, nz, mech, sec_c, sec_e,
+                                    sec_d, ytmp, ftmp)
+                _dense_eval(y, F, x_r, ytmp)
+                extrema[k, 0] = min(extrema[k, 0], ytmp[c])
+                extrema[k, 1] = max(extrema[k, 1], ytmp[c])
+            extrema[k, 0] = min(extrema[k, 0], y_hi[c])
+            extrema[k, 1] = max(extrema[k, 1], y_hi[c])
+        t_reach = t + x_end * h if truncated else t_new
 
         # Dense output at the requested samples in (t, t_reach].
         if j < n_eval and t_eval[j] <= t_reach:
@@ -491,7 +648,7 @@ def _integrate(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t
                 _dense_coefficients(y, y_new, fb[0], fb[1], K, h, F)
                 dense_ready = True
             while j < n_eval and t_eval[j] <= t_reach:
-                if t_eval[j] == t_new and disc_event < 0:
+                if t_eval[j] == t_new and not truncated:
                     y_out[j] = y_new
                 else:
                     _dense_eval(y, F, (t_eval[j] - t) / h, ytmp)
@@ -500,6 +657,12 @@ def _integrate(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t
                 mode_out[j, 1] = mode[1]
                 j += 1
 
+        if section_stop:
+            t = t_reach
+            for i in range(n):
+                y[i] = y_hi[i]
+            stop_reason = _STOP_SECTION
+            break
         if disc_event < 0:
             t = t_new
             for i in range(n):
@@ -532,13 +695,19 @@ def _integrate(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t
             mode[disc_event] = new
             restart = True
             reselect = True
+            if (stop_switch[0] > 0 and disc_event == stop_switch[1] and old == stop_switch[2]
+                    and new == stop_switch[3] and t >= t_count):
+                n_sw_match += 1
+                if n_sw_match >= stop_switch[0]:
+                    stop_reason = _STOP_SWITCH
+                    break
 
         if k_u + 1 < u_times.shape[0] and t >= u_times[k_u + 1]:
             # Voltage step: the sticking discs' required torques jump.
             k_u += 1
             u = u_values[k_u]
             for disc in range(2):
-                if mode[disc] == 0:
+                if mode[disc] == 0 and switching[disc] != 0:
                     new = _resolve_mode(disc, y, u, kinds, fparams, z_off, nz, mech)
                     if new != 0:
                         if n_sw >= switch_capacity:
@@ -557,7 +726,7 @@ def _integrate(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_values, t
 
     return (status, y_out, mode_out, sw_t[:n_sw].copy(), sw_disc[:n_sw].copy(),
             sw_from[:n_sw].copy(), sw_to[:n_sw].copy(), n_steps, n_rejected, n_rhs, t, y,
-            mode)
+            mode, stop_reason, extrema)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -694,6 +863,29 @@ def _initial_modes(params, laws, state: State, u0: float) -> tuple[int, int]:
     return modes[0], modes[1]
 
 
+def stable_max_step(params: Parameters, upper: FrictionLaw | None = None,
+                    lower: FrictionLaw | None = None) -> float:
+    """A step limit [s] that keeps DOP853 inside its stability region: ``3 / rate``, with
+    ``rate`` [1/s] the fastest of the linearised dynamics in any mode: the viscous rates of
+    both discs (with the steepest slope of each friction law over 0-30 rad/s) and the string's
+    frequencies on either disc."""
+    laws = _laws(params, upper, lower)
+    grid = np.geomspace(1e-3, 30.0, 60)
+    slope_u, slope_l = (float(np.max(np.abs(law.dT_c(grid)))) for law in laws)
+    return max_step_from_rates(params.J_u, params.J_A, params.k_theta,
+                               slope_u + abs(params.db_u) + params.c_theta,
+                               slope_l + params.c_theta)
+
+
+def max_step_from_rates(J_u: float, J_A: float, k_theta: float, damping_u: float,
+                        damping_l: float) -> float:
+    """``3 / rate`` of :func:`stable_max_step` from the inertias [kg m^2/rad], the stiffness
+    [N m/rad] and the largest damping slopes [N m s/rad] of the upper and lower disc."""
+    rates = (damping_u / J_u, damping_l / J_A, math.sqrt(k_theta / J_A),
+             math.sqrt(k_theta / J_u))
+    return 3.0 / max(rates)
+
+
 def simulate(
     params: Parameters,
     u: VoltageSchedule | float,
@@ -703,7 +895,7 @@ def simulate(
     t0: float | None = None,
     rtol: float = 1e-9,
     atol: float = 1e-12,
-    max_step: float = np.inf,
+    max_step: float | None = None,
     max_steps: int = 50_000_000,
     upper: FrictionLaw | None = None,
     lower: FrictionLaw | None = None,
@@ -725,8 +917,8 @@ def simulate(
     rtol, atol : float
         Tolerances of the DOP853 error control (per step, on alpha, omega_u, omega_l, theta_u
         and the friction states).
-    max_step : float
-        Largest step [s].
+    max_step : float, optional
+        Largest step [s]; default :func:`stable_max_step` (see the module docstring).
     upper, lower : friction laws, optional
         Replace the parameter set's laws (eqs. 3, 4) by others with the same interface.
     method : {"dop853", "solve_ivp"}
@@ -750,6 +942,8 @@ def simulate(
         raise ValueError(f"t_eval ends at {t_end} before the start t0 = {t0}")
     state = initial or State()
     laws = _laws(params, upper, lower)
+    if max_step is None:
+        max_step = stable_max_step(params, *laws)
     u0 = float(schedule(t0))
     modes0 = _initial_modes(params, laws, state, u0)
     if method == "solve_ivp":
@@ -825,6 +1019,227 @@ def _result(params, laws, schedule, t_eval, raw) -> SimulationResult:
         n_rhs=int(n_rhs), success=status == _OK, message=_STATUS_MESSAGES[int(status)],
         params=params,
     )
+
+
+
+# ---------------------------------------------------------------------------------------------
+# Flows to an event (the building block of shooting, stickslip.continuation)
+# ---------------------------------------------------------------------------------------------
+_COMPONENTS = {"alpha": ALPHA, "omega_u": OMEGA_U, "omega_l": OMEGA_L, "theta_u": THETA_U}
+_STOP_NAMES = {_STOP_END: "t_end", _STOP_SWITCH: "switch", _STOP_SECTION: "section"}
+
+
+def _component_index(name: str, laws) -> int:
+    """Index of a named state component: ``alpha, omega_u, omega_l, theta_u``, or the friction
+    states ``z_u0, z_u1, ...``, ``z_l0, ...``."""
+    if name in _COMPONENTS:
+        return _COMPONENTS[name]
+    for disc, prefix in ((UPPER, "z_u"), (LOWER, "z_l")):
+        if name.startswith(prefix) and name[len(prefix):].isdigit():
+            i = int(name[len(prefix):])
+            if i < laws[disc].n_states:
+                return 4 + (laws[0].n_states if disc == LOWER else 0) + i
+    raise ValueError(
+        f"unknown state component {name!r}; expected one of {sorted(_COMPONENTS)} or a friction "
+        f"state z_u<i> (i < {laws[0].n_states}) / z_l<i> (i < {laws[1].n_states})"
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class PoincareSection:
+    """The hypersurface ``sigma(x) = sum_i c_i x_i + sum_i e_i dx_i/dt - level = 0``, crossed
+    upwards (``sigma`` from < 0 to >= 0).
+
+    ``state`` and ``rate`` are ``(component, coefficient)`` pairs (``c`` and ``e``), components
+    named as in :func:`flow`'s ``track``; the rate ``dx/dt`` is that of the current modes. With
+    ``rate`` only, the section is where a component's rate vanishes: :meth:`minimum` and
+    :meth:`maximum`. The level is in the units of the combination.
+    """
+
+    state: tuple[tuple[str, float], ...] = ()
+    rate: tuple[tuple[str, float], ...] = ()
+    level: float = 0.0
+
+    @classmethod
+    def hyperplane(cls, coefficients: dict[str, float], level: float = 0.0) -> PoincareSection:
+        """``sum c_i x_i = level``, crossed with ``sum c_i x_i`` increasing."""
+        return cls(state=tuple(coefficients.items()), level=float(level))
+
+    @classmethod
+    def minimum(cls, component: str) -> PoincareSection:
+        """Local minima of ``component``: its rate crosses 0 upwards."""
+        return cls(rate=((component, 1.0),))
+
+    @classmethod
+    def maximum(cls, component: str) -> PoincareSection:
+        """Local maxima of ``component``: its rate crosses 0 downwards."""
+        return cls(rate=((component, -1.0),))
+
+    def vectors(self, laws, n: int) -> tuple[FloatArray, FloatArray]:
+        c = np.zeros(n)
+        e = np.zeros(n)
+        for name, coef in self.state:
+            c[_component_index(name, laws)] += float(coef)
+        for name, coef in self.rate:
+            e[_component_index(name, laws)] += float(coef)
+        return c, e
+
+
+@dataclass(frozen=True, slots=True)
+class FlowResult:
+    """Where :func:`flow` stopped, and what happened on the way.
+
+    ``t`` [s] and ``state`` (with the modes in force after the stop) at the stop; ``stopped_by``
+    is ``"switch"``, ``"section"`` or ``"t_end"``. ``switch_t`` [s], ``switch_disc`` (0 upper,
+    1 lower), ``switch_from``, ``switch_to``: every mode switch on the way, as in
+    :attr:`SimulationResult.switches`. ``extrema[name] = (min, max)`` of each tracked component
+    over ``[t0, t]``, exact to the integration tolerance (located at the zeros of its rate on
+    the dense output). ``initial_modes``: the modes at ``t0``.
+    """
+
+    t0: float
+    t: float
+    state: State
+    stopped_by: str
+    switch_t: FloatArray
+    switch_disc: npt.NDArray[np.int8]
+    switch_from: npt.NDArray[np.int8]
+    switch_to: npt.NDArray[np.int8]
+    extrema: dict[str, tuple[float, float]]
+    initial_modes: tuple[int, int]
+    n_steps: int
+    n_rhs: int
+    success: bool
+    message: str
+
+    def stick_time(self, disc: str = "lower") -> float:
+        """Time [s] that ``disc`` spent sticking (mode 0) in ``[t0, t]``."""
+        d = DISC_NAMES.index(disc)
+        mode, since, total = self.initial_modes[d], self.t0, 0.0
+        for t_s, disc_s, to in zip(self.switch_t, self.switch_disc, self.switch_to, strict=True):
+            if disc_s != d:
+                continue
+            if mode == 0:
+                total += t_s - since
+            mode, since = int(to), t_s
+        if mode == 0:
+            total += self.t - since
+        return total
+
+
+def flow(
+    params: Parameters,
+    u: VoltageSchedule | float,
+    initial: State,
+    *,
+    t_end: float,
+    t0: float = 0.0,
+    stop_switch: tuple[str, int, int] | None = None,
+    switch_count: int = 1,
+    section: PoincareSection | None = None,
+    section_count: int = 1,
+    t_skip: float = 0.0,
+    hold: tuple[str, ...] = (),
+    track: tuple[str, ...] = ("omega_u", "omega_l"),
+    rtol: float = 1e-9,
+    atol: float = 1e-12,
+    max_step: float | None = None,
+    max_steps: int = 50_000_000,
+    upper: FrictionLaw | None = None,
+    lower: FrictionLaw | None = None,
+) -> FlowResult:
+    """Integrate model (1)-(4) exactly, as :func:`simulate`, from ``initial`` at ``t0`` until an
+    event: the basis of shooting (Poincare and break-away maps, :mod:`stickslip.continuation`).
+
+    Parameters
+    ----------
+    params, u, initial, rtol, atol, max_step, upper, lower
+        As for :func:`simulate`.
+    t_end : float
+        Latest stop [s]; reached only if no stop event occurs before.
+    stop_switch : (disc, from_mode, to_mode), optional
+        Stop right after the ``switch_count``-th such mode switch, e.g. ``("lower", 0, 1)``, the
+        lower disc's forward break-away. The returned state is the state at the switch, with the
+        new mode.
+    section : PoincareSection, optional
+        Stop at its ``section_count``-th upward crossing (located on the dense output).
+    t_skip : float
+        Stop events in ``[t0, t0 + t_skip)`` are not counted [s] (so that a start on the section
+        or at a switch is not taken for a return).
+    hold : tuple of {"upper", "lower"}
+        Discs whose mode is held: no switch events, a slipping disc follows its smooth slip
+        branch through ``omega = 0`` (a "virtual" flow, used to continue orbits through grazing).
+    track : tuple of str
+        Components whose minimum and maximum are returned (``alpha``, ``omega_u``, ``omega_l``,
+        ``theta_u``, friction states ``z_u0...``, ``z_l0...``).
+
+    Returns
+    -------
+    FlowResult
+    """
+    schedule = u if isinstance(u, VoltageSchedule) else VoltageSchedule.constant(float(u))
+    if not t_end >= t0:
+        raise ValueError(f"t_end = {t_end} must not lie before t0 = {t0}")
+    unknown = set(hold) - set(DISC_NAMES)
+    if unknown:
+        raise ValueError(f"hold names discs {sorted(unknown)}; expected 'upper' and/or 'lower'")
+    laws = _laws(params, upper, lower)
+    if max_step is None:
+        max_step = stable_max_step(params, *laws)
+    modes0 = _initial_modes(params, laws, initial, float(schedule(t0)))
+    for disc, given in ((UPPER, initial.mode_u), (LOWER, initial.mode_l)):
+        if DISC_NAMES[disc] in hold and given is not None:  # a held disc keeps its given mode
+            modes0 = (given, modes0[1]) if disc == UPPER else (modes0[0], given)
+    y0, kinds, fparams, z_off, nz, mech = _pack(params, laws, initial)
+    n = y0.shape[0]
+    stop = np.zeros(4, dtype=np.int64)
+    if stop_switch is not None:
+        disc, from_mode, to_mode = stop_switch
+        if disc not in DISC_NAMES or from_mode not in MODE_NAMES or to_mode not in MODE_NAMES:
+            raise ValueError(
+                f"stop_switch must be (disc, from_mode, to_mode) with disc in {DISC_NAMES} and "
+                f"modes in (-1, 0, 1), got {stop_switch!r}"
+            )
+        stop[:] = (max(int(switch_count), 1), DISC_NAMES.index(disc), from_mode, to_mode)
+    if section is not None:
+        sec_c, sec_e = section.vectors(laws, n)
+        sec_d, sec_count = float(section.level), max(int(section_count), 1)
+    else:
+        sec_c, sec_e, sec_d, sec_count = np.zeros(n), np.zeros(n), 0.0, 0
+    switching = np.array([0 if name in hold else 1 for name in DISC_NAMES], dtype=np.int64)
+    track_idx = np.array([_component_index(name, laws) for name in track], dtype=np.int64)
+    u_times = np.asarray(schedule.times, dtype=np.float64)
+    u_values = np.asarray(schedule.values, dtype=np.float64)
+    capacity = 256
+    while True:
+        out = _integrate_core(y0, np.array(modes0, dtype=np.int64), kinds, fparams, z_off, nz,
+                              mech, u_times, u_values, float(t0), float(t_end), _NO_SAMPLES,
+                              float(rtol), float(atol), float(max_step), int(max_steps),
+                              capacity, stop, sec_c, sec_e, sec_d, sec_count, float(t_skip),
+                              switching, track_idx)
+        if out[0] != _SWITCH_CAPACITY:
+            break
+        capacity *= 8
+    (status, _, _, sw_t, sw_disc, sw_from, sw_to, n_steps, _, n_rhs, t_fin, y_fin, mode_fin,
+     stop_reason, extrema) = out
+    nz_u, nz_l = laws[0].n_states, laws[1].n_states
+    final = State(
+        alpha=float(y_fin[0]), omega_u=float(y_fin[1]), omega_l=float(y_fin[2]),
+        theta_u=float(y_fin[3]), z_u=tuple(float(v) for v in y_fin[4 : 4 + nz_u]),
+        z_l=tuple(float(v) for v in y_fin[4 + nz_u : 4 + nz_u + nz_l]),
+        mode_u=int(mode_fin[0]), mode_l=int(mode_fin[1]),
+    )
+    return FlowResult(
+        t0=float(t0), t=float(t_fin), state=final, stopped_by=_STOP_NAMES[int(stop_reason)],
+        switch_t=sw_t, switch_disc=sw_disc, switch_from=sw_from, switch_to=sw_to,
+        extrema={name: (float(extrema[k, 0]), float(extrema[k, 1]))
+                 for k, name in enumerate(track)},
+        initial_modes=(int(modes0[0]), int(modes0[1])), n_steps=int(n_steps), n_rhs=int(n_rhs),
+        success=status == _OK, message=_STATUS_MESSAGES[int(status)],
+    )
+
+
+_NO_SAMPLES = np.empty(0, dtype=np.float64)
 
 
 def warm_up() -> float:

@@ -78,10 +78,14 @@ def condition_folder(wildcards):
     return str(RAW / wildcards.condition)
 
 
-def condition_files(wildcards):
+def files_of_condition(name):
     """Every file of a condition folder: a changed, added or removed run reruns its jobs."""
-    folder = RAW / wildcards.condition
+    folder = RAW / name
     return sorted(str(p) for p in folder.rglob("*") if p.is_file() and not p.name.startswith("."))
+
+
+def condition_files(wildcards):
+    return files_of_condition(wildcards.condition)
 
 
 def loader_settings():
@@ -100,6 +104,27 @@ def valid_conditions():
         if json.loads(Path(record).read_text())["valid"]:
             valid.append(name)
     return valid
+
+
+def valid_ingest_records(wildcards):
+    return [f"results/{name}/ingest.json" for name in valid_conditions()]
+
+
+def valid_condition_folders(wildcards):
+    return [str(RAW / name) for name in valid_conditions()]
+
+
+def valid_condition_files(wildcards):
+    return [f for name in valid_conditions() for f in files_of_condition(name)]
+
+
+def valid_condition_outputs(pattern):
+    """An input function: ``pattern`` (with ``{condition}``) for every valid condition."""
+
+    def inputs(wildcards):
+        return [pattern.format(condition=name) for name in valid_conditions()]
+
+    return inputs
 
 
 def parameter_spec(wildcards):

@@ -1,1 +1,141 @@
 # Continuation stage ([continuation]): equilibria and periodic orbits followed in u_c.
+REPORT_SECTIONS.append("continuation")
+
+from stickslip.continuation import lookup, variant_groups, workflow_variants
+
+# The config block (defaults filled in by the schema); the settings of the continuation proper,
+# the friction variants of Section 4.3 (name -> group, base, overrides), their groups.
+CONTINUATION = config["continuation"]
+CONTINUATION_SETTINGS = {
+    key: value
+    for key, value in CONTINUATION.items()
+    if key not in ("friction_variants", "amplitude_voltages")
+}
+VARIANTS = workflow_variants(CONTINUATION, config["parameter_sets"])
+VARIANT_GROUPS = variant_groups(CONTINUATION)
+
+
+wildcard_constraints:
+    variant="|".join(re.escape(name) for name in VARIANTS) or "(?!)",
+
+
+rule continue_orbits:
+    input:
+        parameter_file=parameter_file,
+        sources=package_sources("continuation"),
+    output:
+        table="results/model/{parameter_set}/continuation.csv",
+        points="results/model/{parameter_set}/points.json",
+        figure=report(
+            "results/model/{parameter_set}/bifurcation.png",
+            category="Continuation",
+            subcategory="Bifurcation diagrams",
+            labels={"parameter set": "{parameter_set}", "figure": "bifurcation diagram"},
+        ),
+    log:
+        "logs/model/{parameter_set}/continue_orbits.log",
+    benchmark:
+        "benchmarks/out/continue_orbits/{parameter_set}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
+    params:
+        spec=parameter_spec,
+        overrides={},
+        settings=CONTINUATION_SETTINGS,
+    script:
+        "../scripts/continue_orbits.py"
+
+
+rule continue_variant:
+    input:
+        parameter_file=lookup(VARIANTS, "base_files"),
+        sources=package_sources("continuation"),
+    output:
+        table="results/continuation/variants/{variant}/continuation.csv",
+        points="results/continuation/variants/{variant}/points.json",
+        figure=report(
+            "results/continuation/variants/{variant}/bifurcation.png",
+            category="Continuation",
+            subcategory="Friction variants",
+            labels={"variant": "{variant}", "figure": "bifurcation diagram"},
+        ),
+    log:
+        "logs/continuation/variants/{variant}/continue_variant.log",
+    benchmark:
+        "benchmarks/out/continue_variant/{variant}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
+    params:
+        spec=lookup(VARIANTS, "base_spec"),
+        overrides=lookup(VARIANTS, "overrides"),
+        settings=CONTINUATION_SETTINGS,
+    script:
+        "../scripts/continue_orbits.py"
+
+
+rule continue_orbits_condition:
+    input:
+        model="results/{condition}/params.json",
+        sources=package_sources("continuation"),
+    output:
+        table="results/{condition}/continuation.csv",
+        points="results/{condition}/points.json",
+        figure=report(
+            "results/{condition}/figures/bifurcation.png",
+            category="Continuation",
+            subcategory="Identified models",
+            labels={"condition": "{condition}", "figure": "bifurcation diagram"},
+        ),
+    log:
+        "logs/{condition}/continue_orbits_condition.log",
+    benchmark:
+        "benchmarks/out/continue_orbits_condition/{condition}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
+    params:
+        overrides={},
+        settings=CONTINUATION_SETTINGS,
+    script:
+        "../scripts/continue_orbits.py"
+
+
+rule build_continuation_section:
+    input:
+        tables=expand(
+            "results/model/{parameter_set}/continuation.csv", parameter_set=PARAMETER_SETS
+        ),
+        points=expand("results/model/{parameter_set}/points.json", parameter_set=PARAMETER_SETS),
+        figures=expand(
+            "results/model/{parameter_set}/bifurcation.png", parameter_set=PARAMETER_SETS
+        ),
+        variant_tables=expand(
+            "results/continuation/variants/{variant}/continuation.csv", variant=list(VARIANTS)
+        ),
+        variant_points=expand(
+            "results/continuation/variants/{variant}/points.json", variant=list(VARIANTS)
+        ),
+        condition_tables=valid_condition_outputs("results/{condition}/continuation.csv"),
+        condition_points=valid_condition_outputs("results/{condition}/points.json"),
+        experiments=valid_condition_outputs("results/{condition}/experiment.csv"),
+        sources=package_sources("continuation", "report"),
+    output:
+        section="results/report/sections/continuation.json",
+    log:
+        "logs/report/build_continuation_section.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        parameter_sets=PARAMETER_SETS,
+        variants=list(VARIANTS),
+        groups=VARIANT_GROUPS,
+        amplitude_voltages=CONTINUATION["amplitude_voltages"],
+    script:
+        "../scripts/build_continuation_section.py"

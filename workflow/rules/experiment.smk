@@ -1,2 +1,71 @@
 # Experiment stage ([experiment]): the experimental bifurcation diagram from the steady-state
 # logs (the paper's Section 5.1 procedure).
+
+REPORT_SECTIONS.append("experiment")
+
+
+rule analyse_steady_states:
+    input:
+        record="results/{condition}/ingest.json",
+        files=condition_files,
+        sources=package_sources("experiment"),
+    output:
+        table="results/{condition}/experiment.csv",
+        summary="results/{condition}/experiment_summary.json",
+        diagram=report(
+            "results/{condition}/figures/experiment_diagram.png",
+            caption="../report/experiment_diagram.rst",
+            category="Experiment",
+            subcategory="{condition}",
+            labels={"condition": "{condition}", "figure": "bifurcation diagram"},
+        ),
+        period=report(
+            "results/{condition}/figures/experiment_period.png",
+            caption="../report/experiment_period.rst",
+            category="Experiment",
+            subcategory="{condition}",
+            labels={"condition": "{condition}", "figure": "period"},
+        ),
+        timeseries=report(
+            "results/{condition}/figures/experiment_timeseries.png",
+            caption="../report/experiment_timeseries.rst",
+            category="Experiment",
+            subcategory="{condition}",
+            labels={"condition": "{condition}", "figure": "time series"},
+        ),
+    log:
+        "logs/{condition}/analyse_steady_states.log",
+    benchmark:
+        "benchmarks/out/analyse_steady_states/{condition}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        folder=condition_folder,
+        loader=loader_settings(),
+        settings=config["experiment"],
+    script:
+        "../scripts/analyse_steady_states.py"
+
+
+rule build_experiment_section:
+    input:
+        tables=valid_condition_outputs("results/{condition}/experiment.csv"),
+        summaries=valid_condition_outputs("results/{condition}/experiment_summary.json"),
+        diagrams=valid_condition_outputs("results/{condition}/figures/experiment_diagram.png"),
+        periods=valid_condition_outputs("results/{condition}/figures/experiment_period.png"),
+        timeseries=valid_condition_outputs(
+            "results/{condition}/figures/experiment_timeseries.png"
+        ),
+        sources=package_sources("experiment", "report"),
+    output:
+        section="results/report/sections/experiment.json",
+    log:
+        "logs/report/build_experiment_section.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/build_experiment_section.py"

@@ -1,1 +1,65 @@
-# Identification stage ([identification]): friction and mechanical parameters per condition.
+# Identification stage ([identification]): friction and mechanical parameters per condition,
+# shared parameters jointly over all valid conditions (stickslip.identify).
+
+REPORT_SECTIONS.append("identification")
+
+
+rule identify_models:
+    input:
+        records=valid_ingest_records,
+        files=valid_condition_files,
+        sources=package_sources("identify"),
+    output:
+        joint="results/identification/joint.json",
+        samples="results/identification/friction_samples.csv",
+    log:
+        "logs/identification/identify_models.log",
+    benchmark:
+        "benchmarks/out/identify_models.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    params:
+        folders=valid_condition_folders,
+        loader=loader_settings(),
+        settings=config["identification"],
+    script:
+        "../scripts/identify_models.py"
+
+
+rule write_identified_model:
+    input:
+        joint="results/identification/joint.json",
+        samples="results/identification/friction_samples.csv",
+        sources=package_sources("identify", "thresholds", "plotting"),
+    output:
+        params="results/{condition}/params.json",
+        friction_fit="results/{condition}/friction_fit.csv",
+        thresholds="results/{condition}/thresholds.json",
+        figure="results/{condition}/figures/friction_fit.png",
+    log:
+        "logs/{condition}/write_identified_model.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/write_identified_model.py"
+
+
+rule build_identification_section:
+    input:
+        params=valid_condition_outputs("results/{condition}/params.json"),
+        figures=valid_condition_outputs("results/{condition}/figures/friction_fit.png"),
+        sources=package_sources("report", "plotting"),
+    output:
+        section="results/report/sections/identification.json",
+    log:
+        "logs/report/build_identification_section.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/build_identification_section.py"

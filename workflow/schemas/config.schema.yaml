@@ -96,6 +96,43 @@ properties:
       check_degree_quantum: {type: boolean, default: true,
                              description: "flag increments that are whole multiples of a degree step"}
 
+  identification:
+    description: options of the identification (stickslip.identify.IdentificationSettings)
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      shared:
+        type: array
+        items: {enum: [J_u, k_theta, T_su, dT_su, b_u, db_u, J_A, T_sl, T_cl, omega_sl, delta_sl, b_l]}
+        uniqueItems: true
+        default: [J_u, k_theta, T_su, dT_su, b_u, db_u, J_A]
+        description: parameters estimated jointly over all conditions (the rest per condition)
+      equation_error: {enum: [weak_form, derivatives], default: weak_form,
+                       description: "stage 1: weak form (default) or Savitzky-Golay derivatives"}
+      window_s: {type: number, exclusiveMinimum: 0, default: 0.4,
+                 description: "width of the weak-form test functions [s]"}
+      stick_min_s: {type: number, exclusiveMinimum: 0, default: 0.1,
+                    description: "shortest rest recognised as a stick phase [s]"}
+      velocity_window_s: {type: number, exclusiveMinimum: 0, default: 0.2,
+                          description: "Savitzky-Golay window for velocities [s]"}
+      pre_break_s: {type: number, minimum: 0, default: 1.0,
+                    description: "segment start before a measured break-away [s]"}
+      horizon_s: {type: number, exclusiveMinimum: 0, default: 2.5,
+                  description: "segment length in slip-only stretches [s]"}
+      max_segments_per_run: {type: integer, minimum: 1, default: 6}
+      decimate: {type: integer, minimum: 1, default: 4,
+                 description: "every n-th sample enters the output-error residuals"}
+      bootstrap: {type: integer, minimum: 0, default: 400, description: "bootstrap replicates"}
+      bootstrap_block_s: {type: number, exclusiveMinimum: 0, default: 5.0,
+                          description: "stage-1 bootstrap block length [s]"}
+      output_error: {type: boolean, default: true, description: "run the multiple-shooting stage"}
+      rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-8,
+             description: "simulator tolerance in the output-error stage"}
+      poorly_determined: {type: number, exclusiveMinimum: 0, default: 0.1,
+                          description: "relative standard error above which a parameter is flagged"}
+      seed: {type: integer, default: 0, description: "seed of the bootstrap"}
+
   amplifier:
     type: object
     additionalProperties: false
@@ -119,3 +156,118 @@ properties:
         exclusiveMinimum: 0
         default: 4.0
         description: "friction models are drawn over [-friction_omega_max, friction_omega_max] [rad/s]"
+
+  experiment:
+    description: >-
+      the experimental bifurcation diagram (stickslip.experiment.ExperimentSettings): windows, and
+      multiples of the sensing resolution measured on each run, used to find the end of the
+      transients and classify the steady states; plus the voltages of the time-series figure
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      velocity_window_s: {type: number, exclusiveMinimum: 0, default: 0.4,
+                          description: "window of the velocity estimate [s]"}
+      rest_window_s: {type: number, exclusiveMinimum: 0, default: 0.2,
+                      description: "shortest stick phase resolved [s]"}
+      u_step_tolerance: {type: number, exclusiveMinimum: 0, default: 0.02,
+                         description: "smallest change of u that counts as a change [V]"}
+      amplitude_factor: {type: number, exclusiveMinimum: 0, default: 2.0,
+                         description: "smallest cycle amplitude, in velocity resolutions [-]"}
+      tolerance_factor: {type: number, exclusiveMinimum: 0, default: 2.0,
+                         description: "agreement of cycles, in resolutions [-]"}
+      max_scatter: {type: number, exclusiveMinimum: 0, default: 0.1,
+                    description: "largest relative scatter of a noisy steady state [-]"}
+      min_cycles: {type: integer, minimum: 1, default: 2,
+                   description: "agreeing complete cycles of a periodic steady state"}
+      min_steady_periods: {type: number, exclusiveMinimum: 0, default: 2.0,
+                           description: "periods a constant velocity must hold [-]"}
+      min_steady_s: {type: number, exclusiveMinimum: 0, default: 5.0,
+                     description: "shortest steady part of a constant velocity [s]"}
+      timeseries_u_c:
+        type: array
+        items: {type: number}
+        default: []
+        description: "voltages of the time-series figure (Fig. 13) [V]; empty: chosen automatically"
+      timeseries_count: {type: integer, minimum: 1, maximum: 8, default: 4,
+                         description: "number of voltages chosen automatically for the time series"}
+
+  continuation:
+    description: >-
+      the bifurcation analysis (stickslip.continuation.ContinuationSettings): voltage range,
+      resolution and tolerances of the continuation of equilibria and periodic orbits, and the
+      friction variants of Section 4.3
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      u_min: {type: number, minimum: 0, default: 0.0, description: "lowest voltage [V]"}
+      u_max: {type: number, exclusiveMinimum: 0, default: 6.0, description: "highest voltage [V]"}
+      u_step: {type: number, exclusiveMinimum: 0, default: 0.01,
+               description: "largest |du_c| between neighbouring points of a branch [V]"}
+      omega_step: {type: number, exclusiveMinimum: 0, default: 0.1,
+                   description: "resolution in the maximum of omega_l along a branch [rad/s]"}
+      rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-11,
+             description: "relative tolerance of the return-map integrations [-]"}
+      atol: {type: number, exclusiveMinimum: 0, default: 1.0e-13,
+             description: "absolute tolerance of the return-map integrations"}
+      newton_tol: {type: number, exclusiveMinimum: 0, default: 1.0e-8,
+                   description: "residual at which an orbit is accepted [rad/s]"}
+      max_newton: {type: integer, minimum: 1, default: 8,
+                   description: "corrector iterations per continuation step"}
+      ds_max: {type: number, exclusiveMinimum: 0, default: 0.05,
+               description: "largest pseudo-arclength step (rad/s and V)"}
+      ds_min: {type: number, exclusiveMinimum: 0, default: 1.0e-8,
+               description: "smallest step before a branch is given up"}
+      fd_step: {type: number, exclusiveMinimum: 0, default: 1.0e-6,
+                description: "relative step of the finite differences (Jacobians, multipliers)"}
+      hopf_amplitude: {type: number, exclusiveMinimum: 0, default: 0.02,
+                       description: "first orbit of a Hopf branch, amplitude / omega_h [-]"}
+      seeds:
+        type: array
+        items: {type: number, minimum: 0}
+        default: [1.0]
+        description: "voltages of simulations from rest whose stick-slip cycles start a branch [V]"
+      t_return_max: {type: number, exclusiveMinimum: 0, default: 600.0,
+                     description: "longest return time of the maps [s]"}
+      max_points: {type: integer, minimum: 2, default: 5000,
+                   description: "most points of one branch"}
+      max_multiplier: {type: number, exclusiveMinimum: 1, default: 1000.0,
+                       description: "a slip branch ends where its Floquet multiplier exceeds this"}
+      max_step:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: "largest integration step [s]; null: 3 / the fastest linear rate"
+      amplitude_voltages:
+        type: array
+        items: {type: number}
+        default: [1.0, 3.0]
+        description: "voltages at which the report compares the amplitudes of variants [V]"
+      friction_variants:
+        description: >-
+          groups of variants of the lower-disc friction (Section 4.3), each drawn as one overlay
+          with its base set: group -> {title, base, variants: name -> overrides}
+        type: object
+        default: {}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [base, variants]
+          properties:
+            title: {type: string, description: "title of the overlay figure"}
+            base: {type: string, minLength: 1, description: "one of parameter_sets"}
+            variants:
+              type: object
+              minProperties: 1
+              propertyNames: {$ref: "#/$defs/set_name"}
+              additionalProperties:
+                type: object
+                additionalProperties: false
+                minProperties: 1
+                properties:
+                  T_sl: {type: number, minimum: 0, description: "static friction, lower disc [N m]"}
+                  T_cl: {type: number, minimum: 0, description: "Coulomb friction, lower disc [N m]"}
+                  omega_sl: {type: number, exclusiveMinimum: 0, description: "Stribeck velocity [rad/s]"}
+                  delta_sl: {type: number, exclusiveMinimum: 0, description: "Stribeck shape [-]"}
+                  b_l: {type: number, minimum: 0, description: "viscous friction, lower disc [N m s/rad]"}

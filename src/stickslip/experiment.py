@@ -1,0 +1,1381 @@
+"""The experimental bifurcation diagram: the paper's Section 5.1 procedure on steady-state logs.
+
+Mihajlovic et al. (2006), Section 5.1: a constant voltage ``u_c`` is applied until the transients
+have died out; when the lower disc then turns at constant speed (an equilibrium of eq. 1) the
+mean of ``omega_l`` is plotted as ``x``; when it vibrates (a limit cycle) the mean of its local
+maxima and the mean of its local minima are plotted as ``o`` and the period is measured
+(Fig. 12a, b); runs from rest and after a spin-up show where both co-exist (Fig. 13c, d). This
+module does the same for every ``steady_state`` run (:func:`analyse_run`) and condition
+(:func:`analyse_condition`, :func:`summarise`), from the quantised angles of the logs
+(:mod:`stickslip.logs`); it draws Figs. 12a, 12b and 13 (:func:`plot_diagram`,
+:func:`plot_periods`, :func:`plot_timeseries`) and the report section (:func:`report_section`).
+
+Every threshold is a multiple of a *sensing resolution* measured on the run itself (encoder
+step, sample interval, the velocity estimator's quantisation error) or a dimensionless ratio,
+never a number fitted to a data set; they are the fields of :class:`ExperimentSettings`.
+
+**1. The part after the last change of u.** An 11-sample running median of the logged ``u`` is
+compared with its final value; the last sample at which it differs by more than
+``max(u_step_tolerance, 6 sigma_u)`` (``sigma_u``: robust noise of ``u`` about its running
+median) ends the change. Only what follows is analysed (velocities are estimated over the whole
+run, so the step is no edge of the fits; the last half window is dropped, where only one-sided
+fits exist). A commanded or a measured, noisy ``u`` both work.
+
+**2. Resolution** (:class:`Resolution`). The encoder step ``q`` is the smallest angle increment,
+refined so that 99 % of all increments are whole multiples of it (an encoder that never moves by
+a single count per sample, or data written with few digits, are handled); per condition it is
+estimated once from all runs (:func:`analyse_condition`). An angle that is not quantised
+(continuous and noisy) gets the step of the quantiser with the same noise, ``sqrt(12) sigma``
+(``sigma`` from the second differences). Velocities are the derivative of a cubic
+Savitzky-Golay fit over ``velocity_window_s`` (a physical time, so results do not depend on the
+sample rate; ``W`` = an odd number >= 5 of samples). The **velocity resolution**
+``dw = (q/2) sum|c_i|`` (``c_i`` the fit's derivative weights; about ``3.9 q / W``) is the largest
+error that a quantisation error of at most ``q/2`` per sample can cause in the estimate; beats
+between the count rate and the sample rate do reach a good part of it. The **time resolution** of
+a cycle boundary (a crossing of a flank of slope ``s``) is ``dw / |s|``; a period's is the sum of
+its two boundaries'.
+
+**3. Rest (stick).** The lower disc is at rest where its reading stays within one count (range
+``<= 1.5 q``, so a one-count dither is still rest; a continuous signal: ``2 q``) over at least
+``rest_window_s``: the union of such windows, so a stick phase covers the whole plateau of the
+reading. Shorter stick phases are not resolved.
+
+**4. Velocity.** The cubic fit runs inside each stretch of motion only; at rest the velocity is
+exactly 0. Fitting across the kink where the disc sticks would overshoot below 0 (by about
+0.1 rad/s on the shipped data); splitting there keeps the minima of stick-slip cycles at 0. At a
+sinusoidal peak of angular frequency ``Omega`` the fit's bias is 5e-5 relative for ``W = 0.4 s``
+at the set-up's torsional frequency (period ``2 pi sqrt(J_A/k_theta) = 4.6 s``). Non-uniform
+sampling is first interpolated onto a uniform grid.
+
+**5. Cycles** (:func:`find_cycles`). An oscillation counts when its peak-to-peak amplitude
+reaches ``A = amplitude_factor * dw`` (by construction above any quantisation artefact): peaks of
+``omega_l`` of prominence ``>= A`` are found and each rising flank is timed where it crosses
+half-way between its trough and its peak (linear interpolation, sub-sample). Consecutive
+crossings bound a cycle (:class:`Cycle`): period, maximum and minimum (parabolic vertex of the
+extreme sample; 0 when the minimum is at rest), time at rest and mean speed. A rising flank at
+the very end of the record still closes the last cycle.
+
+**6. End of the transient, from the signal.** Two steady states are possible; each is tested
+backwards from the end of the record.
+
+- *Periodic.* The trailing cycles agree with the median of the last three: maxima and minima
+  within ``tolerance_factor * dw``, periods within ``tolerance_factor`` times their time
+  resolution, and all stick or none (two estimates each within one resolution differ by at most
+  two: ``tolerance_factor = 2``). When the cycles scatter more than the resolution (noise on the
+  rig, friction that varies along the revolution), the tolerance widens to 1.5
+  ``tolerance_factor`` times the standard deviation of the last (up to 8) cycles, provided they
+  change without a monotonic trend (|Kendall tau| < 0.8 or a change within the resolution: a
+  growing or decaying oscillation is a transient, not scatter) and scatter by less than
+  ``max_scatter`` of their amplitude and period (a noise-driven, irregular oscillation is not a
+  limit cycle). The record must not end with more than 1.5 periods without a new cycle (the
+  oscillation stopped) nor with a partial cycle outside the tolerances. The transient ends at the
+  start of the first of these cycles; at least ``min_cycles`` are needed.
+- *Constant velocity.* ``omega_l`` stays within ``+-A/2`` of its final value (an oscillation below
+  the detection threshold of cycles). When noise exceeds that band, the band becomes 1.5 times the
+  largest excursion of the final part, provided this is a small fraction (``max_scatter``) of the
+  speed, holds no rest, and the fluctuations neither grow nor decay (the spreads of the two halves
+  of the steady part within a factor 2, no monotonic trend in its cycles). The transient ends
+  where ``omega_l`` last left the band; the steady part must last at least
+  ``max(min_steady_s, min_steady_periods * P)``, ``P`` the median period of the oscillation seen
+  before, so that a long stick phase or a slow cycle is not taken for a steady state.
+- A periodic oscillation without stick whose period is 1/k of a revolution of the lower disc
+  (k <= 4, within the tolerance) is forced by the angle (friction or run-out that varies along
+  the revolution), not a torsional vibration: it is reported as an equilibrium, with the ripple
+  in ``settle_reason``.
+
+If neither holds, the run is *not settled*: ``settled = false``, an empty ``regime``, no measured
+values, and ``settle_reason`` says why (too short, the cycles still change, the oscillation still
+decays, the string still winds while the lower disc rests, ...). Nothing is forced into a regime.
+
+**7. Regimes.** ``stuck``: constant velocity with the lower disc at rest over the whole steady
+part (within two counts) and the upper disc turning slower than its velocity resolution: the
+equilibrium set, branch e1 of Fig. 9. If the upper disc still turns, the string winds up and the
+lower disc must break away: that is a stick phase longer than the record, reported as not
+settled. ``equilibrium``: constant velocity otherwise (branches e2, e4). ``stick_slip``: periodic,
+the lower disc at rest in every cycle (branch p2). ``cycle``: periodic without rest (a limit
+cycle without stick).
+
+**8. Measured values** over the steady part (:data:`COLUMN_DOCS`): ``omega_mean`` = angle
+travelled / time, for every regime (the paper's ``x`` for equilibria); ``omega_max``,
+``omega_min`` = means over the steady cycles of their maxima and minima (the paper's ``o``; empty
+for equilibria); ``period`` and ``period_std`` = mean and standard deviation of the cycle periods;
+``stick_fraction`` = mean over cycles of (time at rest / period), 1 when stuck, 0 for an
+equilibrium. The rest plateau includes the creep at its edges (the disc needs a while to move
+the first counts after breaking away: friction is continuous there, so the acceleration starts
+from 0), so ``stick_fraction`` lies between the fraction of time at exactly zero speed and the
+fraction of time within 2.5 counts of the stick position: 0.2-0.4 s per cycle more than the
+former for 2000-500 counts/rev on the nominal set-up. For negative ``u_c`` the analysis runs on
+the mirrored angles and reports signed velocities.
+
+**9. Per condition** (:func:`summarise`): the voltage above which no vibration is seen (the
+paper's 3.8 V for the nominal case), as a bracket (lower, upper]: the highest ``u_c`` at which a
+settled run vibrates and the lowest grid voltage above it from which on every run settled at
+constant velocity; and the co-existence interval, the ``u_c`` at which settled runs reach
+different regimes (in practice: the two starts), with brackets for its edges between the
+neighbouring grid voltages at which all runs settled and agree. The resolution of each is the
+width of its widest bracket, i.e. the local spacing of the ``u_c`` grid; with no co-existence
+observed, the largest grid spacing bounds the width of an interval that could have been missed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+from matplotlib.figure import Figure
+from scipy.ndimage import maximum_filter1d, median_filter, minimum_filter1d
+from scipy.signal import find_peaks, savgol_coeffs, savgol_filter
+from scipy.stats import kendalltau
+
+from .logs import Condition, Run
+from .plotting import COLORS, label, new_figure, save_figure, style
+from .report import Section, details, figure_html, html_table, paragraph, slug
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+__all__ = [
+    "COLUMNS",
+    "COLUMN_DOCS",
+    "REGIMES",
+    "VIBRATING",
+    "ConditionExperiment",
+    "Cycle",
+    "ExperimentSettings",
+    "Resolution",
+    "SteadyState",
+    "analyse_condition",
+    "analyse_run",
+    "choose_timeseries",
+    "encoder_step",
+    "estimate_velocity",
+    "experiment_table",
+    "find_cycles",
+    "last_change_index",
+    "plot_diagram",
+    "plot_periods",
+    "plot_timeseries",
+    "read_table",
+    "report_section",
+    "rest_mask",
+    "summarise",
+    "velocity_resolution",
+    "write_outputs",
+]
+
+#: The steady-state regimes (an empty string: not settled).
+REGIMES: tuple[str, ...] = ("stuck", "equilibrium", "stick_slip", "cycle")
+#: The regimes with torsional vibration (limit cycles).
+VIBRATING: tuple[str, ...] = ("stick_slip", "cycle")
+#: The starts of a steady-state run (docs/data-format.md).
+STARTS: tuple[str, ...] = ("rest", "spun_up")
+
+#: Columns of ``experiment.csv``: name -> (unit, meaning); the first twelve are the issue's.
+COLUMN_DOCS: dict[str, tuple[str, str]] = {
+    "run": ("", "run id (runs.csv)"),
+    "u_c": ("V", "constant input voltage after the last change of u"),
+    "start": ("", "rest, or spun_up (a spin-up at a high voltage before the step to u_c)"),
+    "regime": ("", "stuck, equilibrium, stick_slip or cycle; empty when not settled"),
+    "omega_mean": ("rad/s", "mean lower-disc velocity over the steady part (angle / time)"),
+    "omega_max": ("rad/s", "mean of the local maxima of omega_l over the steady cycles"),
+    "omega_min": ("rad/s", "mean of the local minima of omega_l over the steady cycles"),
+    "period": ("s", "mean period of the steady cycles"),
+    "period_std": ("s", "standard deviation of the periods of the steady cycles"),
+    "stick_fraction": ("-", "mean fraction of a period with the lower disc at rest"),
+    "n_cycles": ("-", "complete cycles in the steady part (all cycles seen when not settled)"),
+    "settled": ("", "whether the run reached a steady state within the record"),
+    "settle_reason": ("", "how the steady state was recognised, or why none was"),
+    "order": ("-", "position of the run in the recorded order (row of runs.csv)"),
+    "step_time": ("s", "log time of the last change of u (start of the analysed part)"),
+    "settled_from": ("s", "log time at which the transient is over"),
+    "transient": ("s", "settled_from - step_time"),
+    "settled_duration": ("s", "length of the steady part"),
+    "angle_step": ("rad", "encoder step q of the lower disc (2 pi / counts per revolution)"),
+    "sample_interval": ("s", "median sample interval dt"),
+    "velocity_window": ("s", "window W of the velocity estimate"),
+    "omega_resolution": ("rad/s", "velocity resolution dw: largest quantisation error of omega"),
+    "period_resolution": ("s", "time resolution of one period (mean over the steady cycles)"),
+}
+COLUMNS: tuple[str, ...] = tuple(COLUMN_DOCS)
+
+START_COLORS: dict[str, str] = {"rest": COLORS["model"], "spun_up": COLORS["accent"]}
+START_LABELS: dict[str, str] = {"rest": "from rest", "spun_up": "spun up"}
+_U_DIGITS = 6  # u_c values are grouped after rounding to 1 uV
+
+
+# ---------------------------------------------------------------------------------------------
+# Settings and results
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class ExperimentSettings:
+    """Windows and multiples of the sensing resolution used by the analysis.
+
+    See the module docstring for how each is used.
+
+    Attributes
+    ----------
+    velocity_window_s : float
+        Window of the velocity estimate [s]; sets the velocity resolution ``dw ~ 3.9 q / W``.
+        Default 0.4 s: below 1/10 of the set-up's 4.6 s torsional period, where the cubic fit's
+        bias at a peak is 5e-5 relative, and long enough for ``dw`` = 0.03 rad/s with a
+        2000 counts/rev encoder.
+    rest_window_s : float
+        Shortest stick phase resolved [s]; at rest = within one count over this window.
+        Default 0.2 s.
+    u_step_tolerance : float
+        Smallest change of ``u`` that counts as a change [V] (widened to 6 times the noise of a
+        measured ``u``). Default 0.02 V, the loader's ``u_c_tolerance``.
+    amplitude_factor : float
+        Peak-to-peak amplitude of a cycle, in units of ``dw`` [-]; half of it is the band of a
+        constant velocity. Default 2: above any quantisation artefact (at most ``+-dw``).
+    tolerance_factor : float
+        Cycles agree when their maxima and minima differ by at most this many ``dw`` and their
+        periods by this many time resolutions [-]. Default 2 (two estimates, each within one
+        resolution of the truth).
+    max_scatter : float
+        Largest scatter of a steady state on a noisy rig [-]: of a limit cycle's maxima, minima
+        and periods relative to its amplitude and period, of a constant velocity relative to the
+        speed. Default 0.1.
+    min_cycles : int
+        Fewest agreeing complete cycles of a periodic steady state. Default 2: a stick phase
+        resets the lower disc, so stick-slip cycles agree from the first complete one on.
+    min_steady_periods : float
+        A constant velocity must hold for this many periods of the oscillation seen before [-].
+        Default 2.
+    min_steady_s : float
+        ... and at least this long [s]. Default 5 s, about one torsional period of the set-up.
+    """
+
+    velocity_window_s: float = 0.4
+    rest_window_s: float = 0.2
+    u_step_tolerance: float = 0.02
+    amplitude_factor: float = 2.0
+    tolerance_factor: float = 2.0
+    max_scatter: float = 0.1
+    min_cycles: int = 2
+    min_steady_periods: float = 2.0
+    min_steady_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "min_cycles":
+                if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                    raise ValueError(
+                        f"experiment setting 'min_cycles' must be an integer >= 1, got {value!r}")
+            elif isinstance(value, bool) or not isinstance(value, int | float) or not (
+                    math.isfinite(value) and value > 0):
+                raise ValueError(
+                    f"experiment setting {f.name!r} must be a number > 0, got {value!r}")
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any] | None) -> ExperimentSettings:
+        """From the config's ``experiment`` block; its figure options are not settings."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in dict(mapping or {}).items() if k in names})
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True, slots=True)
+class Resolution:
+    """The sensing resolution of one run, measured from the run.
+
+    Attributes
+    ----------
+    angle_step, angle_step_upper : float
+        Encoder step ``q`` of the lower and the upper disc [rad] (of the equivalent quantiser
+        when the angle is not quantised).
+    quantised : bool
+        Whether the lower-disc angle is recognisably encoder counts.
+    sample_interval : float
+        Median sample interval ``dt`` [s].
+    velocity_window, rest_window : float
+        The windows actually used [s] (odd numbers of samples).
+    velocity : float
+        Velocity resolution ``dw`` [rad/s] (largest quantisation error of the velocity estimate).
+    amplitude : float
+        Smallest peak-to-peak amplitude of a cycle [rad/s].
+    """
+
+    angle_step: float
+    angle_step_upper: float
+    quantised: bool
+    sample_interval: float
+    velocity_window: float
+    rest_window: float
+    velocity: float
+    amplitude: float
+
+
+@dataclass(frozen=True, slots=True)
+class Cycle:
+    """One cycle of ``omega_l`` between two rising half-way crossings (log times [s]).
+
+    ``omega_*`` [rad/s] (of the mirrored signal when ``u_c < 0``); ``t_max``, ``t_min`` [s] the
+    times of the extremes; ``stick_time`` [s] the time at rest in the cycle; ``start_resolution``,
+    ``end_resolution`` [s] the time resolutions of the two crossings; ``settled`` whether the
+    cycle belongs to the steady part.
+    """
+
+    start: float
+    end: float
+    omega_max: float
+    omega_min: float
+    t_max: float
+    t_min: float
+    stick_time: float
+    omega_mean: float
+    start_resolution: float
+    end_resolution: float
+    settled: bool = False
+
+    @property
+    def period(self) -> float:
+        return self.end - self.start
+
+    @property
+    def period_resolution(self) -> float:
+        return self.start_resolution + self.end_resolution
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SteadyState:
+    """The analysis of one ``steady_state`` run (units in :data:`COLUMN_DOCS`).
+
+    ``t``, ``omega_l`` and ``rest_l`` hold the analysed part (after the last change of ``u``):
+    log times [s], the estimated lower-disc velocity [rad/s] and the rest mask, for figures.
+    """
+
+    run: str
+    u_c: float
+    start: str
+    order: int
+    regime: str
+    settled: bool
+    settle_reason: str
+    omega_mean: float
+    omega_max: float
+    omega_min: float
+    period: float
+    period_std: float
+    stick_fraction: float
+    n_cycles: int
+    step_time: float
+    settled_from: float
+    settled_duration: float
+    period_resolution: float
+    resolution: Resolution
+    cycles: tuple[Cycle, ...] = ()
+    t: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
+    omega_l: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
+    rest_l: BoolArray = field(default_factory=lambda: np.zeros(0, bool), repr=False)
+
+    def row(self) -> dict[str, Any]:
+        """The run's row of ``experiment.csv`` (:data:`COLUMNS`)."""
+        r = self.resolution
+        return {
+            "run": self.run, "u_c": self.u_c, "start": self.start, "regime": self.regime,
+            "omega_mean": self.omega_mean, "omega_max": self.omega_max,
+            "omega_min": self.omega_min, "period": self.period, "period_std": self.period_std,
+            "stick_fraction": self.stick_fraction, "n_cycles": self.n_cycles,
+            "settled": self.settled, "settle_reason": self.settle_reason, "order": self.order,
+            "step_time": self.step_time, "settled_from": self.settled_from,
+            "transient": self.settled_from - self.step_time,
+            "settled_duration": self.settled_duration, "angle_step": r.angle_step,
+            "sample_interval": r.sample_interval, "velocity_window": r.velocity_window,
+            "omega_resolution": r.velocity, "period_resolution": self.period_resolution,
+        }
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class ConditionExperiment:
+    """The experiment of one condition: its runs' analyses, their table and the summary."""
+
+    condition: str
+    states: tuple[SteadyState, ...]
+    table: pd.DataFrame
+    summary: dict[str, Any]
+
+
+# ---------------------------------------------------------------------------------------------
+# Signal processing
+# ---------------------------------------------------------------------------------------------
+def last_change_index(u: npt.ArrayLike, tolerance: float = 0.02) -> int:
+    """Index of the first sample after the last change of ``u`` (0 if ``u`` never changes).
+
+    ``u`` is smoothed by an 11-sample running median and compared with its final value (the
+    median over the last tenth); a change is a departure by more than
+    ``max(tolerance, 6 sigma)``, ``sigma`` the robust noise of ``u`` about its running median.
+    """
+    u = np.asarray(u, dtype=float)
+    if u.size < 2:
+        return 0
+    smooth = median_filter(u, size=min(11, u.size), mode="nearest")
+    final = float(np.median(smooth[-max(u.size // 10, 1):]))
+    sigma = 1.4826 * float(np.median(np.abs(u - smooth)))
+    off = np.flatnonzero(np.abs(smooth - final) > max(tolerance, 6.0 * sigma))
+    return int(off[-1] + 1) if off.size else 0
+
+
+def encoder_step(theta: npt.ArrayLike | Sequence[npt.ArrayLike]) -> tuple[float, bool]:
+    """The angle step of an encoder reading [rad] and whether the signal is quantised.
+
+    The smallest non-zero increment ``q0`` (or, if the reading never moves by one count per
+    sample, the largest of its fractions ``q0/k``, ``k <= 8``, that fits) is refined over the
+    increments of at most ``3k`` candidate steps; the signal is quantised if 99 % of all
+    increments are whole multiples of the step within 0.1 step. Otherwise the step of the
+    quantiser with the same noise, ``sqrt(12) sigma``, is returned with ``False``; ``sigma`` is the
+    robust standard deviation of the second differences divided by ``sqrt(6)``. A sequence of
+    arrays (the runs of one condition, read by the same encoder) pools their increments.
+    """
+    pieces = [np.asarray(theta, dtype=float)] if np.ndim(theta[0]) == 0 else [
+        np.asarray(x, dtype=float) for x in theta]
+    theta = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
+    scale = max(float(np.max(np.abs(theta))) if theta.size else 0.0, 1.0)
+    d = np.abs(np.concatenate([np.diff(x) for x in pieces]))
+    nz = d[d > 1e-9 * scale]
+    if 0 < nz.size < 10:  # too few moves to check: the smallest one bounds the step
+        return float(nz.min()), True
+    if nz.size >= 10:
+        q0 = float(nz.min())
+        for k in range(1, 9):
+            counts = np.rint(nz / (q0 / k))
+            small = counts <= 3 * k
+            q = float(nz[small].sum() / counts[small].sum())
+            ratio = nz / q
+            if np.mean(np.abs(ratio - np.rint(ratio)) <= 0.1) >= 0.99:
+                return q, True
+    if theta.size < 3:
+        return 1e-12 * scale, False
+    d2 = np.concatenate([x[2:] - 2.0 * x[1:-1] + x[:-2] for x in pieces if x.size >= 3])
+    sigma = 1.4826 * float(np.median(np.abs(d2 - np.median(d2)))) / math.sqrt(6.0)
+    return max(math.sqrt(12.0) * sigma, 1e-12 * scale), False
+
+
+def _window_samples(window_s: float, dt: float) -> int:
+    """An odd number >= 5 of samples spanning about ``window_s``."""
+    m = max(5, int(round(window_s / dt)))
+    return m if m % 2 else m + 1
+
+
+def velocity_resolution(angle_step: float, window: int, dt: float) -> float:
+    """Largest error [rad/s] that angle errors of at most ``angle_step / 2`` per sample cause in
+    the cubic Savitzky-Golay derivative over ``window`` samples: ``(q/2) sum |c_i|``."""
+    weights = savgol_coeffs(window, 3, deriv=1, delta=dt)
+    return 0.5 * angle_step * float(np.abs(weights).sum())
+
+
+def rest_mask(theta: npt.ArrayLike, window: int, span: float) -> BoolArray:
+    """Samples at rest: covered by a ``window``-sample window whose angle range is <= ``span``."""
+    theta = np.asarray(theta, dtype=float)
+    if theta.size == 0:
+        return np.zeros(0, bool)
+    window = max(1, min(int(window), theta.size))
+    rng = (maximum_filter1d(theta, window, mode="nearest")
+           - minimum_filter1d(theta, window, mode="nearest"))
+    still = (rng <= span).astype(np.int8)
+    return maximum_filter1d(still, window, mode="nearest").astype(bool)
+
+
+def _runs(mask: BoolArray) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """Start and end (exclusive) indices of the runs of True in ``mask``."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+
+
+def estimate_velocity(theta: npt.ArrayLike, dt: float, window: int,
+                      rest: BoolArray | None = None) -> FloatArray:
+    """Angular velocity [rad/s] from an angle sampled every ``dt`` [s].
+
+    Derivative of a cubic Savitzky-Golay fit over ``window`` samples, fitted within each
+    stretch where ``rest`` is False (a shorter fit, or a central difference, on shorter
+    stretches), and exactly 0 where ``rest`` is True.
+    """
+    theta = np.asarray(theta, dtype=float)
+    rest = np.zeros(theta.size, bool) if rest is None else np.asarray(rest, bool)
+    omega = np.zeros(theta.size)
+    for a, b in zip(*_runs(~rest), strict=True):
+        n = b - a
+        seg = theta[a:b]
+        if n >= 5:
+            m = min(window, n if n % 2 else n - 1)
+            omega[a:b] = savgol_filter(seg, m, min(3, m - 2), deriv=1, delta=dt, mode="interp")
+        elif n >= 2:
+            omega[a:b] = np.gradient(seg, dt)
+        else:
+            lo, hi = max(a - 1, 0), min(b, theta.size - 1)
+            omega[a:b] = (theta[hi] - theta[lo]) / (max(hi - lo, 1) * dt)
+    return omega
+
+
+def _vertex(t: FloatArray, y: FloatArray, i: int) -> tuple[float, float]:
+    """Time and value of the extremum of the parabola through samples ``i-1, i, i+1``."""
+    if i <= 0 or i >= y.size - 1:
+        return float(t[i]), float(y[i])
+    y0, y1, y2 = y[i - 1], y[i], y[i + 1]
+    den = y0 - 2.0 * y1 + y2
+    if den == 0.0:
+        return float(t[i]), float(y1)
+    s = float(np.clip(0.5 * (y0 - y2) / den, -1.0, 1.0))
+    return float(t[i] + s * 0.5 * (t[i + 1] - t[i - 1])), float(y1 - 0.25 * (y0 - y2) * s)
+
+
+def _crossing(t: FloatArray, omega: FloatArray, j: int, level: float, dw: float
+              ) -> tuple[float, float]:
+    """Time at which ``omega`` rises through ``level`` between samples ``j`` and ``j + 1``, and
+    its time resolution ``dw / slope``."""
+    rise = omega[j + 1] - omega[j]
+    frac = (level - omega[j]) / rise
+    slope = rise / (t[j + 1] - t[j])
+    return float(t[j] + frac * (t[j + 1] - t[j])), float(dw / slope)
+
+
+def find_cycles(t: FloatArray, omega: FloatArray, theta: FloatArray, rest: BoolArray,
+                amplitude: float, dw: float) -> list[Cycle]:
+    """The complete cycles of ``omega`` [rad/s] sampled at ``t`` [s] (module docstring, step 5).
+
+    ``amplitude`` [rad/s] is the smallest prominence of a peak, ``dw`` [rad/s] the velocity
+    resolution (for the time resolution of the crossings).
+    """
+    peaks, _ = find_peaks(omega, prominence=amplitude)
+    crossings: list[tuple[float, float, int]] = []  # time, its resolution, index after it
+    previous = 0
+    for p in peaks:
+        trough = previous + int(np.argmin(omega[previous:p + 1]))
+        level = 0.5 * (omega[trough] + omega[p])
+        seg = omega[trough:p + 1]
+        up = np.flatnonzero((seg[:-1] < level) & (seg[1:] >= level))
+        if up.size:
+            j = trough + int(up[-1])
+            crossings.append((*_crossing(t, omega, j, level, dw), int(p)))
+        previous = int(p)
+    if peaks.size and crossings and crossings[-1][2] == peaks[-1]:
+        # The record may end on the rising flank after the last trough, before the next peak
+        # can be confirmed: that flank's half-way crossing still closes the last cycle.
+        p = int(peaks[-1])
+        trough = p + int(np.argmin(omega[p:]))
+        level = 0.5 * (omega[trough] + omega[p])
+        seg = omega[trough:]
+        up = np.flatnonzero((seg[:-1] < level) & (seg[1:] >= level))
+        if up.size:
+            j = trough + int(up[0])
+            crossings.append((*_crossing(t, omega, j, level, dw), j + 1))
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    cycles = []
+    for (c0, r0, p0), (c1, r1, p1) in zip(crossings[:-1], crossings[1:], strict=True):
+        i0, i1 = np.searchsorted(t, [c0, c1])
+        trough = p0 + int(np.argmin(omega[p0:p1 + 1]))
+        t_max, w_max = _vertex(t, omega, p0)
+        if rest[trough]:
+            t_min, w_min = float(t[trough]), 0.0
+        else:
+            t_min, w_min = _vertex(t, omega, trough)
+        travelled = float(np.interp(c1, t, theta) - np.interp(c0, t, theta))
+        cycles.append(Cycle(start=c0, end=c1, omega_max=w_max, omega_min=w_min, t_max=t_max,
+                            t_min=t_min, stick_time=float(rest[i0:i1].sum() * dt),
+                            omega_mean=travelled / (c1 - c0), start_resolution=r0,
+                            end_resolution=r1))
+    return cycles
+
+
+def _uniform(t: FloatArray, *signals: FloatArray) -> tuple[FloatArray, list[FloatArray], float]:
+    """The signals on a uniform time grid (unchanged if the sampling is uniform within 0.1 %)."""
+    dt = float(np.median(np.diff(t)))
+    if np.max(np.abs(np.diff(t) - dt)) <= 1e-3 * dt:
+        return t, list(signals), dt
+    grid = t[0] + dt * np.arange(int(math.floor((t[-1] - t[0]) / dt + 1e-9)) + 1)
+    return grid, [np.interp(grid, t, s) for s in signals], dt
+
+
+# ---------------------------------------------------------------------------------------------
+# The two steady-state hypotheses
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class _Verdict:
+    ok: bool
+    start: float  # log time at which the steady part starts
+    reason: str
+    cycles: tuple[Cycle, ...] = ()
+
+
+_FEATURES = ("maximum", "minimum", "period")
+
+
+def _features(cycles: Sequence[Cycle]) -> FloatArray:
+    return np.array([[c.omega_max, c.omega_min, c.period] for c in cycles], dtype=float)
+
+
+#: |Kendall tau| from which a sequence of cycle features counts as a monotonic trend.
+_MONOTONIC = 0.8
+
+
+def _monotonic(values: FloatArray, tolerance: FloatArray) -> BoolArray:
+    """Per column: a monotonic trend (|Kendall tau| >= 0.8) that changes the values by more than
+    ``tolerance`` from the first to the last row. A transient (growing or decaying oscillation)
+    changes its cycles monotonically; noise or a modulation (e.g. friction that depends on the
+    angle) does not."""
+    idx = np.arange(values.shape[0])
+    out = np.zeros(values.shape[1], bool)
+    for i in range(values.shape[1]):
+        col = values[:, i]
+        if np.ptp(col) == 0.0:
+            continue
+        tau = kendalltau(idx, col).statistic
+        out[i] = bool(np.isfinite(tau) and abs(tau) >= _MONOTONIC
+                      and abs(col[-1] - col[0]) > tolerance[i])
+    return out
+
+
+def _periodic(cycles: Sequence[Cycle], t: FloatArray, omega: FloatArray, res: Resolution,
+              s: ExperimentSettings) -> _Verdict:
+    """The periodic hypothesis: trailing cycles that agree (module docstring, step 6)."""
+    k = len(cycles)
+    if k == 0:
+        return _Verdict(False, math.nan, f"no cycle of amplitude >= {res.amplitude:.3g} rad/s")
+    if k < s.min_cycles:
+        return _Verdict(False, math.nan, f"only {k} complete cycle(s), {s.min_cycles} needed")
+    f = _features(cycles)
+    sticks = np.array([c.stick_time > 0.0 for c in cycles])
+    last3 = slice(max(k - 3, 0), k)
+    ref = np.median(f[last3], axis=0)
+    ref_stick = bool(np.mean(sticks[last3]) > 0.5)
+    timing = float(np.median([c.period_resolution for c in cycles[last3]]))
+    base = np.array([res.velocity, res.velocity, timing])
+
+    def trailing(tol: FloatArray) -> int:
+        ok = np.all(np.abs(f - ref) <= tol, axis=1) & (sticks == ref_stick)
+        bad = np.flatnonzero(~ok)
+        return k - (int(bad[-1]) + 1 if bad.size else 0)
+
+    tol = s.tolerance_factor * base
+    n = trailing(tol)
+    how = "resolution"
+    if n < s.min_cycles and k >= 4:
+        # Noise on the rig (or a modulation) may scatter the cycles beyond the sensing
+        # resolution: widen the tolerance to three times the scatter of the last (up to 8)
+        # cycles if they are regular and change without a monotonic trend.
+        last = f[-min(k, 8):]
+        scatter = np.std(last, axis=0, ddof=1)
+        amplitude = max(ref[0] - ref[1], res.amplitude)
+        regular = (scatter[:2] <= s.max_scatter * amplitude).all() and (
+            scatter[2] <= s.max_scatter * ref[2])
+        if regular and not _monotonic(last, s.tolerance_factor * base).any():
+            tol = s.tolerance_factor * np.maximum(base, 1.5 * scatter)
+            n = trailing(tol)
+            how = "cycle-to-cycle scatter"
+    if n < s.min_cycles:
+        worst = int(np.argmax(np.max(np.abs(f[-2:] - ref) / tol, axis=0)))
+        change = f[-1, worst] - f[-2, worst] if k >= 2 else math.nan
+        return _Verdict(False, math.nan,
+                        f"cycles still change: the {_FEATURES[worst]} changed by {change:.3g} over "
+                        f"the last cycle (tolerance {tol[worst]:.3g}); {n} agreeing cycle(s) at "
+                        f"the end, {s.min_cycles} needed")
+    after = float(t[-1]) - cycles[-1].end
+    if after > 1.5 * ref[2]:
+        return _Verdict(False, math.nan, f"the oscillation stopped: no new cycle in the last "
+                        f"{after:.3g} s (period {ref[2]:.3g} s)")
+    tail = omega[t >= cycles[-1].end]
+    if tail.size and (tail.max() > ref[0] + tol[0] or tail.min() < ref[1] - tol[1]):
+        return _Verdict(False, math.nan,
+                        "the last, partial cycle leaves the range of the steady cycles")
+    steady = tuple(dataclasses.replace(c, settled=i >= k - n) for i, c in enumerate(cycles))
+    return _Verdict(True, cycles[k - n].start,
+                    f"{n} cycles agree within the {how} (extremes +-{tol[0]:.2g} rad/s, period "
+                    f"+-{tol[2]:.2g} s)", steady)
+
+
+def _band_start(t: FloatArray, omega: FloatArray, band: float, ref: float) -> tuple[float, float]:
+    """Start of the final stretch within ``+-band`` of its median, and that median."""
+    start = float(t[0])
+    for _ in range(3):
+        out = np.flatnonzero(np.abs(omega - ref) > band)
+        if out.size == 0:
+            start = float(t[0])
+        elif out[-1] + 1 >= t.size:
+            return float(t[-1]), ref
+        else:
+            start = float(t[out[-1] + 1])
+        new = float(np.median(omega[t >= start]))
+        if new == ref:
+            break
+        ref = new
+    return start, ref
+
+
+def _constant(t: FloatArray, omega: FloatArray, rest: BoolArray, cycles: Sequence[Cycle],
+              res: Resolution, s: ExperimentSettings) -> _Verdict:
+    """The constant-velocity hypothesis (module docstring, step 6)."""
+    # The typical period of the oscillation seen (median: robust to a sporadic, noise-driven
+    # long "cycle" at the end of a transient).
+    typical = float(np.median([c.period for c in cycles])) if cycles else 0.0
+    need = max(s.min_steady_s, s.min_steady_periods * typical)
+    t_end = float(t[-1])
+    final = t >= t_end - min(need, 0.5 * (t_end - float(t[0])))
+    band = 0.5 * res.amplitude
+    start, ref = _band_start(t, omega, band, float(np.median(omega[final])))
+    if t_end - start >= need:
+        return _Verdict(True, start, f"omega_l constant within +-{band:.2g} rad/s (resolution) "
+                        f"for the last {t_end - start:.3g} s")
+    what = (f"{s.min_steady_periods:g} periods of the {typical:.3g} s oscillation seen before"
+            if s.min_steady_periods * typical > s.min_steady_s
+            else f"min_steady_s = {s.min_steady_s:g} s")
+    reason = (f"omega_l stays within +-{band:.2g} rad/s of its final value for only "
+              f"{t_end - start:.3g} s at the end, {need:.3g} s needed ({what})")
+    # Noise on the rig may exceed the resolution: a band of three times the noise of the final
+    # part, if the fluctuations in it neither grow nor decay.
+    level = float(np.median(omega[final]))
+    wide = 1.5 * float(np.max(np.abs(omega[final] - level)))
+    if wide <= band:
+        return _Verdict(False, math.nan, reason)
+    if wide > s.max_scatter * abs(level) or rest[final].any():
+        return _Verdict(False, math.nan, reason + f"; the final fluctuations (+-{wide / 1.5:.2g} "
+                        f"rad/s about {level:.3g} rad/s) are no small noise on a constant velocity")
+    start, ref = _band_start(t, omega, wide, ref)
+    part = omega[t >= start]
+    if t_end - start < need or part.size < 4:
+        return _Verdict(False, math.nan, reason + f"; within its noise band +-{wide:.2g} rad/s "
+                        f"only for {t_end - start:.3g} s")
+    half = part.size // 2
+    spreads = np.std(part[:half]), np.std(part[half:])
+    inside = [c for c in cycles if c.start >= start]
+    trend = len(inside) >= 3 and bool(_monotonic(
+        _features(inside)[:, :2], np.full(2, s.tolerance_factor * res.velocity)).any())
+    if trend or not 0.5 <= spreads[0] / max(spreads[1], 1e-300) <= 2.0:
+        return _Verdict(False, math.nan, reason + f"; the fluctuations still "
+                        f"{'decay' if spreads[0] > spreads[1] else 'grow'} (spread "
+                        f"{spreads[0]:.2g} then {spreads[1]:.2g} rad/s)")
+    return _Verdict(True, start, f"omega_l constant within +-{wide:.2g} rad/s, 1.5 times its "
+                    f"noise (above the resolution), for the last {t_end - start:.3g} s")
+
+
+def _revolution_locked(periodic: _Verdict, t: FloatArray, theta: FloatArray,
+                       s: ExperimentSettings) -> str:
+    """Why an oscillation without stick is forced by the angle (its period is 1/k of a
+    revolution of the lower disc, k <= 4, within the tolerance), or "" if it is not."""
+    steady = [c for c in periodic.cycles if c.settled]
+    if any(c.stick_time > 0.0 for c in steady):
+        return ""
+    span = steady[-1].end - steady[0].start
+    speed = abs(float(np.interp(steady[-1].end, t, theta) - np.interp(steady[0].start, t, theta)))
+    if speed == 0.0:
+        return ""
+    revolution = 2.0 * math.pi * span / speed
+    period = span / len(steady)
+    tol = s.tolerance_factor * float(np.mean([c.period_resolution for c in steady]))
+    for k in range(1, 5):
+        if abs(k * period - revolution) <= k * tol:
+            amplitude = float(np.mean([c.omega_max - c.omega_min for c in steady]))
+            return (f"its period {period:.3g} s is 1/{k} of a revolution ({revolution:.3g} s): a "
+                    f"ripple of {amplitude:.2g} rad/s peak to peak forced by the angle (friction "
+                    "or run-out that varies along the revolution), not a torsional vibration")
+    return ""
+
+
+# ---------------------------------------------------------------------------------------------
+# One run
+# ---------------------------------------------------------------------------------------------
+def _unsettled(run: Run, u_c: float, reason: str, step_time: float, res: Resolution,
+               cycles: Sequence[Cycle] = (), t: FloatArray | None = None,
+               omega: FloatArray | None = None, rest: BoolArray | None = None) -> SteadyState:
+    nan = math.nan
+    return SteadyState(
+        run=run.run, u_c=u_c, start=run.start, order=run.order, regime="", settled=False,
+        settle_reason=reason, omega_mean=nan, omega_max=nan, omega_min=nan, period=nan,
+        period_std=nan, stick_fraction=nan, n_cycles=len(cycles), step_time=step_time,
+        settled_from=nan, settled_duration=0.0, period_resolution=nan, resolution=res,
+        cycles=tuple(cycles), t=np.zeros(0) if t is None else t,
+        omega_l=np.zeros(0) if omega is None else omega,
+        rest_l=np.zeros(0, bool) if rest is None else rest,
+    )
+
+
+def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
+                angle_steps: tuple[tuple[float, bool], tuple[float, bool]] | None = None
+                ) -> SteadyState:
+    """Find the end of the transient, classify and measure the steady state of one run.
+
+    Parameters
+    ----------
+    run : stickslip.logs.Run
+        A ``steady_state`` run (``t``, ``u``, ``theta_u``, ``theta_l``, ``u_c``, ``start``).
+    settings : ExperimentSettings, optional
+        The windows and factors of the analysis (defaults: :class:`ExperimentSettings`).
+    angle_steps : ((q_l, quantised), (q_u, quantised)), optional
+        The encoders' steps [rad], e.g. estimated over all runs of a condition
+        (:func:`encoder_step`); by default estimated from this run.
+
+    Returns
+    -------
+    SteadyState
+        The regime and the measured values; ``settled = False`` with an empty regime and the
+        reason when the record holds no steady state (module docstring, steps 6-8).
+    """
+    s = settings or ExperimentSettings()
+    if run.u_c is None:
+        raise ValueError(f"run {run.run!r} is not a steady_state run (it has no u_c)")
+    u_c = float(run.u_c)
+    sign = -1.0 if u_c < 0.0 else 1.0
+    if angle_steps is None:  # the whole run: more increments, the same encoder
+        q_l, quantised = encoder_step(run.theta_l)
+        q_u, _ = encoder_step(run.theta_u)
+    else:
+        (q_l, quantised), (q_u, _) = angle_steps
+    t_all = np.asarray(run.t, dtype=float)
+    step_time = float(t_all[last_change_index(run.u, s.u_step_tolerance)])
+    if t_all.size < 5:
+        res = Resolution(q_l, q_u, quantised, math.nan, math.nan, math.nan, math.nan, math.nan)
+        return _unsettled(run, u_c, f"record too short: {t_all.size} samples", step_time, res)
+    # Rest and velocity over the whole run (the step is no edge of the fits), then the part
+    # after the last change of u, less half a window at the end (one-sided fits there).
+    t, (theta_l, theta_u), dt = _uniform(t_all, sign * np.asarray(run.theta_l, float),
+                                         sign * np.asarray(run.theta_u, float))
+    m = _window_samples(s.velocity_window_s, dt)
+    m_rest = _window_samples(s.rest_window_s, dt)
+    dw = velocity_resolution(q_l, m, dt)
+    res = Resolution(angle_step=q_l, angle_step_upper=q_u, quantised=quantised,
+                     sample_interval=dt, velocity_window=m * dt, rest_window=m_rest * dt,
+                     velocity=dw, amplitude=s.amplitude_factor * dw)
+    rest_l = rest_mask(theta_l, m_rest, (1.5 if quantised else 2.0) * q_l)
+    omega = estimate_velocity(theta_l, dt, m, rest_l)
+    part = slice(int(np.searchsorted(t, step_time - 1e-9 * dt)), max(t.size - m // 2, 0))
+    t, theta_l, theta_u, rest_l, omega = (x[part] for x in (t, theta_l, theta_u, rest_l, omega))
+    duration = float(t[-1] - t[0]) if t.size else 0.0
+    if t.size < 2 * m or duration < s.min_steady_s:
+        return _unsettled(run, u_c, f"record too short: {duration:.3g} s after the last change "
+                          f"of u, at least min_steady_s = {s.min_steady_s:g} s needed",
+                          step_time, res)
+    cycles = find_cycles(t, omega, theta_l, rest_l, res.amplitude, dw)
+
+    periodic = _periodic(cycles, t, omega, res, s)
+    locked = _revolution_locked(periodic, t, theta_l, s) if periodic.ok else ""
+    if periodic.ok and not locked:
+        steady = [c for c in periodic.cycles if c.settled]
+        f = _features(steady)
+        span = steady[-1].end - steady[0].start
+        travelled = float(np.interp(steady[-1].end, t, theta_l)
+                          - np.interp(steady[0].start, t, theta_l))
+        w_max, w_min = float(np.mean(f[:, 0])), float(np.mean(f[:, 1]))
+        if sign < 0:
+            w_max, w_min = -w_min, -w_max
+        return SteadyState(
+            run=run.run, u_c=u_c, start=run.start, order=run.order,
+            regime="stick_slip" if all(c.stick_time > 0.0 for c in steady) else "cycle",
+            settled=True, settle_reason=periodic.reason, omega_mean=sign * travelled / span,
+            omega_max=w_max, omega_min=w_min, period=float(np.mean(f[:, 2])),
+            period_std=float(np.std(f[:, 2], ddof=1)) if len(steady) > 1 else 0.0,
+            stick_fraction=float(np.mean([c.stick_time / c.period for c in steady])),
+            n_cycles=len(steady), step_time=step_time, settled_from=periodic.start,
+            settled_duration=float(t[-1]) - periodic.start,
+            period_resolution=float(np.mean([c.period_resolution for c in steady])),
+            resolution=res, cycles=periodic.cycles, t=t, omega_l=sign * omega, rest_l=rest_l,
+        )
+
+    if locked:  # a ripple forced by the angle: the velocity is constant but for it
+        start = periodic.start
+        constant = _Verdict(True, start, f"{periodic.reason}, but {locked}")
+    else:
+        constant = _constant(t, omega, rest_l, cycles, res, s)
+    if not constant.ok:
+        reason = (f"not settled: periodic: {periodic.reason}; constant velocity: "
+                  f"{constant.reason}")
+        return _unsettled(run, u_c, reason, step_time, res, cycles, t, sign * omega, rest_l)
+    part = t >= constant.start
+    duration = float(t[-1]) - constant.start
+    at_rest = bool(rest_l[part].all()) and float(np.ptp(theta_l[part])) <= 2.0 * q_l * (1 + 1e-6)
+    winding = abs(float(theta_u[part][-1] - theta_u[part][0])) / duration
+    dw_u = velocity_resolution(q_u, m, dt)
+    if at_rest and winding > dw_u:
+        reason = (f"not settled: the lower disc rests for the last {duration:.3g} s while the "
+                  f"upper disc turns at {winding:.3g} rad/s (resolution {dw_u:.2g} rad/s): the "
+                  "string winds up, so this is a stick phase longer than the record, not a "
+                  "steady state")
+        return _unsettled(run, u_c, reason, step_time, res, cycles, t, sign * omega, rest_l)
+    travelled = float(theta_l[part][-1] - theta_l[part][0])
+    return SteadyState(
+        run=run.run, u_c=u_c, start=run.start, order=run.order,
+        regime="stuck" if at_rest else "equilibrium", settled=True,
+        settle_reason=constant.reason + (" with both discs at rest" if at_rest else ""),
+        omega_mean=sign * travelled / duration, omega_max=math.nan, omega_min=math.nan,
+        period=math.nan, period_std=math.nan, stick_fraction=1.0 if at_rest else 0.0,
+        n_cycles=0, step_time=step_time, settled_from=constant.start,
+        settled_duration=duration, period_resolution=math.nan, resolution=res,
+        cycles=tuple(cycles), t=t, omega_l=sign * omega, rest_l=rest_l,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# One condition
+# ---------------------------------------------------------------------------------------------
+def experiment_table(states: Sequence[SteadyState]) -> pd.DataFrame:
+    """The rows of ``experiment.csv`` (:data:`COLUMNS`), sorted by ``u_c``, start and order."""
+    table = pd.DataFrame([st.row() for st in states], columns=list(COLUMNS))
+    if table.empty:
+        return table
+    rank = table["start"].map({name: i for i, name in enumerate(STARTS)}).fillna(len(STARTS))
+    table = table.assign(_rank=rank).sort_values(["u_c", "_rank", "order"], kind="stable")
+    return table.drop(columns="_rank").reset_index(drop=True)
+
+
+def read_table(path: str | Path) -> pd.DataFrame:
+    """Read an ``experiment.csv`` back (empty regimes as ``""``, ``settled`` as bool)."""
+    table = pd.read_csv(path, keep_default_na=True)
+    for column in ("regime", "settle_reason", "run", "start"):
+        table[column] = table[column].fillna("").astype(str)
+    table["settled"] = table["settled"].astype(str).str.lower().isin(("true", "1"))
+    return table
+
+
+def _grid(table: pd.DataFrame) -> list[float]:
+    return sorted({round(float(u), _U_DIGITS) for u in table["u_c"]})
+
+
+def _bracket(low: float | None, high: float | None) -> float | None:
+    return None if low is None or high is None else round(high - low, _U_DIGITS)
+
+
+def summarise(table: pd.DataFrame, condition: str = "") -> dict[str, Any]:
+    """The condition's derived quantities (module docstring, step 9), from its table.
+
+    Returns a JSON-ready dict: the ``u_c`` grid, the regimes per voltage and start, the runs that
+    did not settle, ``no_vibration_above`` and ``coexistence`` (each with ``value``, ``unit``,
+    brackets, ``resolution`` and ``absent_reason`` when absent), and the voltage range of each
+    regime.
+    """
+    grid = _grid(table)
+    voltage = table["u_c"].map(lambda u: round(float(u), _U_DIGITS))
+    by_voltage = []
+    vibrating: list[float] = []
+    quiet: list[float] = []  # every run settled at constant velocity
+    agree: list[float] = []  # every start determined, one regime
+    coexist: list[float] = []
+    for u in grid:
+        rows = table[voltage == u]
+        done = rows[rows["settled"]]
+        regimes = {start: sorted(set(done.loc[done["start"] == start, "regime"]))
+                   for start in STARTS if (rows["start"] == start).any()}
+        seen = set(done["regime"])
+        if seen & set(VIBRATING):
+            vibrating.append(u)
+        if len(done) == len(rows) and not seen & set(VIBRATING):
+            quiet.append(u)
+        if len(seen) > 1:
+            coexist.append(u)
+        elif len(done) == len(rows) and len(seen) == 1:
+            agree.append(u)
+        by_voltage.append({
+            "u_c": u, "regimes": regimes, "coexistence": len(seen) > 1,
+            "unsettled": sorted(rows.loc[~rows["settled"], "run"]),
+        })
+
+    no_vib: dict[str, Any] = {
+        "unit": "V", "description": "input voltage above which no torsional vibration is seen "
+        "in steady state (cf. 3.8 V in Section 5.1): every run at and above 'value' settled at "
+        "constant velocity; the boundary lies in (lower_bound, upper_bound]",
+    }
+    if not vibrating:
+        no_vib.update(value=None, lower_bound=None, upper_bound=None, resolution=None,
+                      absent_reason="no settled run vibrates (stick-slip or cycle) at any u_c "
+                      f"in [{grid[0]:g}, {grid[-1]:g}] V" if grid else "no steady-state runs")
+    else:
+        low = max(vibrating)
+        above = [u for u in grid if u > low]
+        high = None
+        for i, u in enumerate(above):
+            if all(v in quiet for v in above[i:]):
+                high = u
+                break
+        if high is None:
+            why = (f"vibration is seen up to the highest u_c measured ({low:g} V)" if not above
+                   else f"not every run above {low:g} V settled at constant velocity")
+            no_vib.update(value=None, lower_bound=low, upper_bound=None, resolution=None,
+                          absent_reason=why + ": the boundary lies above")
+        else:
+            no_vib.update(value=high, lower_bound=low, upper_bound=high,
+                          resolution=_bracket(low, high))
+
+    coex: dict[str, Any] = {
+        "unit": "V", "description": "input voltages at which settled runs reach different "
+        "regimes (from rest and spun up: a stable equilibrium and a stable limit cycle "
+        "co-exist); value = [lowest, highest] voltage observed, edges bracketed by the "
+        "neighbouring voltages at which all runs settled and agree",
+        "voltages": coexist,
+    }
+    spacing = max(np.diff(grid), default=None) if len(grid) > 1 else None
+    if not coexist:
+        coex.update(value=None, lower_edge=None, upper_edge=None,
+                    resolution=None if spacing is None else round(float(spacing), _U_DIGITS),
+                    absent_reason="at no voltage of the grid do the settled runs reach different "
+                    "regimes; an interval narrower than the grid spacing could lie between its "
+                    "voltages")
+    else:
+        lo, hi = coexist[0], coexist[-1]
+        below = [u for u in agree if u < lo]
+        beyond = [u for u in agree if u > hi]
+        lower_edge = [max(below) if below else None, lo]
+        upper_edge = [hi, min(beyond) if beyond else None]
+        widths = [_bracket(*lower_edge), _bracket(*upper_edge)]
+        coex.update(value=[lo, hi], lower_edge=lower_edge, upper_edge=upper_edge,
+                    resolution=None if None in widths else max(widths))
+        gaps = [u for u in agree if lo < u < hi]
+        if gaps:
+            coex["note"] = (f"not contiguous: the runs agree at {', '.join(f'{u:g}' for u in gaps)}"
+                            " V inside the interval")
+
+    ranges = {}
+    for regime in REGIMES:
+        us = sorted(set(voltage[table["regime"] == regime]))
+        if us:
+            ranges[regime] = [us[0], us[-1]]
+    unsettled = table[~table["settled"]]
+    return {
+        "condition": condition,
+        "units": {"u_c": "V", "omega": "rad/s", "period": "s"},
+        "u_c_grid": grid,
+        "runs": int(len(table)),
+        "settled_runs": int(table["settled"].sum()),
+        "unsettled": [{"run": r.run, "u_c": float(r.u_c), "start": r.start,
+                       "reason": r.settle_reason} for r in unsettled.itertuples()],
+        "regime_ranges": ranges,
+        "no_vibration_above": no_vib,
+        "coexistence": coex,
+        "by_voltage": by_voltage,
+    }
+
+
+def analyse_condition(condition: Condition, settings: ExperimentSettings | None = None
+                      ) -> ConditionExperiment:
+    """:func:`analyse_run` on every ``steady_state`` run of a condition, its table and summary.
+
+    The encoder steps are estimated once from all runs of the condition (one set-up, one pair of
+    encoders), so that a run in which a disc never moves still gets its resolution.
+    """
+    runs = condition.runs
+    steps = (encoder_step([r.theta_l for r in runs]), encoder_step([r.theta_u for r in runs]))
+    states = tuple(analyse_run(run, settings, angle_steps=steps)
+                   for run in condition.steady_state_runs)
+    table = experiment_table(states)
+    return ConditionExperiment(condition.id, states, table, summarise(table, condition.id))
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures (Fig. 12a, 12b, 13)
+# ---------------------------------------------------------------------------------------------
+def _step(grid: Sequence[float]) -> float:
+    """The smallest spacing of the ``u_c`` grid [V] (0.1 V for a single voltage)."""
+    return float(np.min(np.diff(grid))) if len(grid) > 1 else 0.1
+
+
+def _offsets(grid: Sequence[float]) -> dict[str, float]:
+    """Small horizontal shifts [V] that keep the two starts' markers apart."""
+    return {"rest": -0.12 * _step(grid), "spun_up": 0.12 * _step(grid)}
+
+
+def _mark_summary(ax: Any, summary: Mapping[str, Any], grid: Sequence[float]) -> None:
+    """Shade the co-existence interval and the bracket of the vibration-free boundary."""
+    coex = summary.get("coexistence", {})
+    if coex.get("value"):
+        lo, hi = coex["value"]
+        pad = 0.25 * _step(grid)
+        ax.axvspan(lo - pad, hi + pad, color=COLORS["accent"], alpha=0.12, lw=0,
+                   label="co-existence observed")
+    nov = summary.get("no_vibration_above", {})
+    if nov.get("value") is not None:
+        ax.axvspan(nov["lower_bound"], nov["upper_bound"], color=COLORS["static"], alpha=0.10,
+                   lw=0, label="no vibration above (bracket)")
+
+
+def plot_diagram(table: pd.DataFrame, summary: Mapping[str, Any] | None = None,
+                 title: str = "") -> Figure:
+    """The measured bifurcation diagram (cf. Fig. 12a): ``x`` the mean ``omega_l`` of equilibria
+    (stuck ones at 0), ``o`` the mean maxima and minima of cycles (filled: stick-slip), one
+    colour per start; ``?`` at the bottom for runs that did not settle."""
+    summary = summary or {}
+    grid = _grid(table) if not table.empty else [0.0]
+    shift = _offsets(grid)
+    with style():
+        fig, axes = new_figure(1, 1)
+        fig.set_size_inches(6.4, 4.2)
+        ax = axes[0, 0]
+        _mark_summary(ax, summary, grid)
+        top = np.nanmax(np.r_[table["omega_max"].to_numpy(float),
+                              table["omega_mean"].to_numpy(float), 1.0])
+        for start in STARTS:
+            rows = table[table["start"] == start]
+            if rows.empty:
+                continue
+            color, x = START_COLORS[start], rows["u_c"].to_numpy(float) + shift[start]
+            name = START_LABELS[start]
+            eq = rows["regime"].isin(("equilibrium", "stuck")).to_numpy()
+            ax.plot(x[eq], rows["omega_mean"][eq], "x", color=color, ms=6, mew=1.4,
+                    label=f"equilibrium, {name}")
+            for regime, face in (("stick_slip", color), ("cycle", "none")):
+                cyc = (rows["regime"] == regime).to_numpy()
+                if cyc.any():
+                    kind = "stick-slip" if regime == "stick_slip" else "cycle without stick"
+                    ax.plot(x[cyc], rows["omega_max"][cyc], "o", mfc=face, mec=color, ms=5,
+                            label=f"{kind}: max, min, {name}")
+                    ax.plot(x[cyc], rows["omega_min"][cyc], "o", mfc=face, mec=color, ms=5)
+            lost = ~rows["settled"].to_numpy(bool)
+            if lost.any():
+                ax.plot(x[lost], np.full(lost.sum(), -0.06 * top), marker="$?$", ls="none",
+                        color=color, ms=7, label=f"not settled, {name}")
+        ax.set_xlabel(label("constant input voltage $u_c$", "V"))
+        ax.set_ylabel(label(r"lower-disc velocity $\omega_l$", "rad/s"))
+        ax.set_ylim(-0.12 * top, 1.08 * top)
+        fig.legend(handles=ax.get_legend_handles_labels()[0], loc="outside lower center",
+                   fontsize=7, ncols=3)
+        ax.set_title(title or "Measured bifurcation diagram (cf. Fig. 12a)", loc="left")
+    return fig
+
+
+def plot_periods(table: pd.DataFrame, summary: Mapping[str, Any] | None = None,
+                 title: str = "") -> Figure:
+    """The period of the measured limit cycles against ``u_c`` (cf. Fig. 12b), one colour per
+    start, error bars = the standard deviation over the steady cycles."""
+    summary = summary or {}
+    grid = _grid(table) if not table.empty else [0.0]
+    shift = _offsets(grid)
+    with style():
+        fig, axes = new_figure(1, 1)
+        fig.set_size_inches(6.4, 3.2)
+        ax = axes[0, 0]
+        _mark_summary(ax, summary, grid)
+        shown = False
+        for start in STARTS:
+            rows = table[(table["start"] == start) & table["regime"].isin(VIBRATING)]
+            if rows.empty:
+                continue
+            shown = True
+            for regime, face in (("stick_slip", START_COLORS[start]), ("cycle", "none")):
+                sel = rows[rows["regime"] == regime]
+                if sel.empty:
+                    continue
+                ax.errorbar(sel["u_c"] + shift[start], sel["period"], yerr=sel["period_std"],
+                            fmt="o", mfc=face, mec=START_COLORS[start], ecolor=START_COLORS[start],
+                            ms=5, capsize=2,
+                            label=f"{regime.replace('_', '-')}, {START_LABELS[start]}")
+        if not shown:
+            ax.text(0.5, 0.5, "no limit cycle observed", ha="center", va="center",
+                    transform=ax.transAxes, color=COLORS["measured"])
+        pad = max(0.05 * (grid[-1] - grid[0]), _step(grid))
+        ax.set_xlim(grid[0] - pad, grid[-1] + pad)
+        ax.set_xlabel(label("constant input voltage $u_c$", "V"))
+        ax.set_ylabel(label("period $T$", "s"))
+        if shown:
+            ax.set_ylim(bottom=0.0)
+            ax.legend(loc="upper right", fontsize=7)
+        ax.set_title(title or "Period of the measured limit cycles (cf. Fig. 12b)", loc="left")
+    return fig
+
+
+def choose_timeseries(table: pd.DataFrame, summary: Mapping[str, Any], count: int = 4
+                      ) -> list[float]:
+    """Up to ``count`` voltages for :func:`plot_timeseries` (cf. Fig. 13): the co-existence
+    voltages first, then the lowest and highest vibrating voltage, the first vibration-free one
+    above, and the lowest voltage; in increasing order."""
+    grid = _grid(table)
+    if not grid:
+        return []
+    picks: list[float] = []
+
+    def add(u: float | None) -> None:
+        if u is not None and u not in picks and len(picks) < count:
+            picks.append(round(float(u), _U_DIGITS))
+
+    for u in summary.get("coexistence", {}).get("voltages", [])[:2]:
+        add(u)
+    vib = sorted({round(float(u), _U_DIGITS)
+                  for u in table.loc[table["regime"].isin(VIBRATING), "u_c"]})
+    if vib:
+        add(vib[0])
+        add(vib[len(vib) // 2])
+        add(vib[-1])
+    add(summary.get("no_vibration_above", {}).get("value"))
+    for u in (grid[0], grid[len(grid) // 2], grid[-1]):
+        add(u)
+    return sorted(picks)
+
+
+def plot_timeseries(states: Sequence[SteadyState], voltages: Sequence[float],
+                    title: str = "") -> Figure:
+    """Time series of the estimated ``omega_l`` after the last change of ``u`` (cf. Fig. 13): one
+    row per voltage, one column per start; the transient in grey, the steady part in the
+    lower-disc colour, with the measured extremes (dashed) or the mean (dotted)."""
+    voltages = list(voltages) or [0.0]
+    with style():
+        fig, axes = new_figure(len(voltages), 2, sharex=True)
+        fig.set_size_inches(7.2, 1.7 * len(voltages) + 0.6)
+        for i, u in enumerate(voltages):
+            for j, start in enumerate(STARTS):
+                ax = axes[i, j]
+                match = [st for st in states if st.start == start
+                         and round(st.u_c, _U_DIGITS) == round(float(u), _U_DIGITS)]
+                if not match or match[0].t.size == 0:
+                    ax.text(0.5, 0.5, "no run", ha="center", va="center",
+                            transform=ax.transAxes, color=COLORS["measured"])
+                    ax.set_title(f"$u_c$ = {u:g} V, {START_LABELS[start]}", loc="left",
+                                 fontsize=8)
+                    continue
+                st = match[-1]
+                rel = st.t - st.step_time
+                steady = st.t >= st.settled_from if st.settled else np.zeros(st.t.size, bool)
+                ax.plot(rel, np.where(steady, np.nan, st.omega_l), color=COLORS["measured"],
+                        lw=0.8, label="transient")
+                ax.plot(rel, np.where(steady, st.omega_l, np.nan), color=COLORS["lower"],
+                        lw=0.8, label="steady part")
+                if st.regime in VIBRATING:
+                    for value in (st.omega_max, st.omega_min):
+                        ax.axhline(value, color=COLORS["static"], lw=0.7, ls="--")
+                elif st.settled:
+                    ax.axhline(st.omega_mean, color=COLORS["static"], lw=0.7, ls=":")
+                what = st.regime.replace("_", "-") if st.settled else "not settled"
+                ax.set_title(f"$u_c$ = {u:g} V, {START_LABELS[start]}: {what}", loc="left",
+                             fontsize=8)
+                if j == 0:
+                    ax.set_ylabel(label(r"$\omega_l$", "rad/s"))
+        for ax in axes[-1]:
+            ax.set_xlabel(label("time since the last change of $u$", "s"))
+        handles = [h for h in axes[0, 0].get_lines()[:2]]
+        if handles:
+            fig.legend(handles=handles, loc="outside lower center", ncols=2, fontsize=7)
+        fig.suptitle(title or "Measured lower-disc velocity (cf. Fig. 13)", fontsize=10)
+    return fig
+
+
+def write_outputs(result: ConditionExperiment, table: str | Path, summary: str | Path,
+                  figures: Mapping[str, str | Path], timeseries_u_c: Sequence[float] = (),
+                  timeseries_count: int = 4) -> None:
+    """Write a condition's ``experiment.csv``, ``experiment_summary.json`` and figures.
+
+    ``figures`` maps ``"diagram"``, ``"period"`` and ``"timeseries"`` to PNG paths; the time
+    series show ``timeseries_u_c`` [V] or, if empty, :func:`choose_timeseries`.
+    """
+    Path(table).parent.mkdir(parents=True, exist_ok=True)
+    result.table.to_csv(table, index=False, float_format="%.6g")
+    Path(summary).write_text(json.dumps(result.summary, indent=1, allow_nan=False) + "\n")
+    voltages = list(timeseries_u_c) or choose_timeseries(result.table, result.summary,
+                                                         timeseries_count)
+    title = f"condition {result.condition}"
+    made = {
+        "diagram": lambda: plot_diagram(result.table, result.summary,
+                                        f"Measured bifurcation diagram (cf. Fig. 12a), {title}"),
+        "period": lambda: plot_periods(result.table, result.summary,
+                                       f"Period of the limit cycles (cf. Fig. 12b), {title}"),
+        "timeseries": lambda: plot_timeseries(result.states, voltages,
+                                              f"Measured lower-disc velocity (cf. Fig. 13), "
+                                              f"{title}"),
+    }
+    for name, path in figures.items():
+        save_figure(made[name](), path)
+
+
+# ---------------------------------------------------------------------------------------------
+# The report section
+# ---------------------------------------------------------------------------------------------
+def _volts(x: Any) -> str:
+    return "—" if x is None else f"{float(x):g} V"
+
+
+def _boundary_text(nov: Mapping[str, Any]) -> str:
+    if nov.get("value") is None:
+        return nov.get("absent_reason", "not determined")
+    return (f"u_c ≥ {nov['value']:g} V (the boundary lies in ({nov['lower_bound']:g}, "
+            f"{nov['upper_bound']:g}] V, resolution {nov['resolution']:g} V)")
+
+
+def _coexistence_text(coex: Mapping[str, Any]) -> str:
+    if coex.get("value") is None:
+        res = coex.get("resolution")
+        return "none observed" + ("" if res is None else f" (grid spacing up to {res:g} V)")
+    lo, hi = coex["value"]
+    low_edge, high_edge = coex["lower_edge"], coex["upper_edge"]
+    text = f"[{lo:g}, {hi:g}] V observed; lower edge in ({_volts(low_edge[0])}, {lo:g} V], " \
+           f"upper edge in [{hi:g} V, {_volts(high_edge[1])})"
+    if coex.get("resolution") is not None:
+        text += f", resolution {coex['resolution']:g} V"
+    return text + (f"; {coex['note']}" if coex.get("note") else "")
+
+
+_SHOWN = {
+    "run": "run", "u_c": "u_c [V]", "start": "start", "regime": "regime",
+    "omega_mean": "ω mean [rad/s]", "omega_max": "ω max [rad/s]", "omega_min": "ω min [rad/s]",
+    "period": "T [s]", "period_std": "T std [s]", "stick_fraction": "stick fraction",
+    "n_cycles": "cycles", "settled": "settled", "transient": "transient [s]",
+    "settle_reason": "how settled / why not",
+}
+
+
+def report_section(experiments: Mapping[str, Mapping[str, Any]]) -> Section:
+    """The "Experimental bifurcation diagrams" section of the report.
+
+    ``experiments`` maps condition ids to ``{"table": DataFrame (experiment.csv), "summary":
+    dict (experiment_summary.json), "figures": {"diagram", "period", "timeseries": PNG path or
+    Figure}}``.
+    """
+    intro = paragraph(
+        "The procedure of Section 5.1 of Mihajlovic et al. (2006) applied to every steady-state "
+        "run: after the last change of the input voltage, the end of the transient is found from "
+        "the signal (agreeing cycles, or a velocity constant within the resolution, held long "
+        "enough); the steady state is classified as stuck, equilibrium, stick-slip or cycle "
+        "(a limit cycle without stick), and measured: the mean velocity of equilibria (x), the "
+        "mean local maxima and minima of cycles (o), their period and stick fraction. Velocities "
+        "are estimated from the encoder angles over a window W; the velocity resolution is the "
+        "largest error the encoder's quantisation can cause in that estimate, and every "
+        "threshold is a multiple of it. Runs that reach no steady state within their record are "
+        "reported as not settled, with the reason, instead of being forced into a regime.")
+    if not experiments:
+        return Section(title="Experimental bifurcation diagrams", anchor="experiment",
+                       blocks=(intro, paragraph("No valid condition to analyse.")))
+    overview = pd.DataFrame([{
+        "condition": name,
+        "runs": e["summary"]["runs"],
+        "settled": e["summary"]["settled_runs"],
+        "no vibration above": _boundary_text(e["summary"]["no_vibration_above"]),
+        "co-existence": _coexistence_text(e["summary"]["coexistence"]),
+    } for name, e in experiments.items()])
+    blocks = [intro, html_table(overview, caption="Per condition: the voltage above which no "
+                                "vibration is seen (cf. 3.8 V in Section 5.1) and the interval "
+                                "where the two starts settle differently")]
+    subsections = []
+    for name, e in experiments.items():
+        table, summary, figures = e["table"], e["summary"], e["figures"]
+        res = table["omega_resolution"].median() if not table.empty else math.nan
+        q = table["angle_step"].median() if not table.empty else math.nan
+        sub = [paragraph(
+            f"No vibration above: {_boundary_text(summary['no_vibration_above'])}. "
+            f"Co-existence: {_coexistence_text(summary['coexistence'])}. "
+            f"{summary['settled_runs']} of {summary['runs']} runs settled. Resolution: encoder "
+            f"step {q:.4g} rad, velocity {res:.3g} rad/s.")]
+        sub.append(figure_html(figures["diagram"], caption="Measured bifurcation diagram (cf. "
+                               "Fig. 12a): x = mean ω_l of an equilibrium (stuck at 0), o = mean "
+                               "maxima and minima of a limit cycle (filled: stick-slip); colours "
+                               "tell the starts apart, ? marks runs that did not settle.",
+                               alt=f"bifurcation diagram, {name}"))
+        sub.append(figure_html(figures["period"], caption="Period of the measured limit cycles "
+                               "against u_c (cf. Fig. 12b); bars: standard deviation over the "
+                               "steady cycles.", alt=f"periods, {name}"))
+        sub.append(figure_html(figures["timeseries"], caption="Estimated ω_l after the last "
+                               "change of u for a few voltages, from rest (left) and spun up "
+                               "(right) (cf. Fig. 13); grey: transient, red: steady part, dashed: "
+                               "measured extremes, dotted: measured mean.",
+                               alt=f"time series, {name}"))
+        shown = table[[c for c in _SHOWN if c in table.columns]].rename(columns=_SHOWN)
+        sub.append(details(f"Runs ({len(table)})", html_table(shown, float_format="{:.4g}",
+                                                             nowrap=("run", "regime"))))
+        if summary["unsettled"]:
+            lost = pd.DataFrame(summary["unsettled"])[["run", "u_c", "start", "reason"]]
+            sub.append(details(f"Runs that did not settle ({len(lost)})", html_table(lost)))
+        subsections.append(Section(title=f"Condition: {name}", blocks=tuple(sub),
+                                   anchor=f"experiment-{slug(name)}"))
+    return Section(title="Experimental bifurcation diagrams", blocks=tuple(blocks),
+                   subsections=tuple(subsections), anchor="experiment")

@@ -1,0 +1,1026 @@
+"""Identification of the model's parameters from measured logs (the paper's §3 and §5.2).
+
+Two stages, both by nonlinear least squares:
+
+1. **Equation error in weak form.** The equations of motion (1) are multiplied by smooth test
+   functions ``phi`` supported inside slip phases and integrated by parts twice, so that
+   accelerations and velocities never have to be estimated from the quantised encoder angles::
+
+       int J w' phi dt = J int theta phi'' dt,        int b w phi dt = -b int theta phi' dt
+
+   (``phi = (1 - s^2)^3`` on windows of ``window_s``, so ``phi`` and ``phi'`` vanish at the ends).
+   Upper disc, each window where it slips in direction ``s``::
+
+       J_u I[theta_u phi''] - k_theta I[alpha phi] + (s T_su + dT_su) I[phi]
+           - (b_u + s db_u) I[theta_u phi'] = k_m I[u phi]
+
+   lower disc, each window where it slips::
+
+       J_A I[theta_l phi''] + k_theta I[alpha phi] + s T_cl I[phi]
+           + s (T_sl - T_cl) I[exp(-|w_l/omega_sl|^delta_sl) phi] - b_l I[theta_l phi'] = 0
+
+   Everything but ``omega_sl, delta_sl`` enters linearly: separable least squares (variable
+   projection), the linear part solved exactly for each ``(omega_sl, delta_sl)``. Only the
+   Stribeck term needs a velocity, taken from a Savitzky-Golay fit of ``theta_l`` within the
+   slip phase (never across a stick boundary). Windows never straddle a stick boundary.
+   This was chosen over the classical route (Savitzky-Golay velocities and accelerations in the
+   equations of motion) by a test on rig data with known truth
+   (``tests/test_identify.py::test_weak_form_beats_differentiation``): differentiating
+   quantised angles twice biases the inertias and the viscous terms.
+
+2. **Output error by multiple shooting.** The model is simulated exactly (``stickslip.simulate``)
+   over short segments that start from measured states: one segment per slip phase of the
+   lower disc, started shortly before the measured break-away while the disc still sticks (so
+   the simulated break-away, governed by ``T_sl``, is compared with the measured one), and
+   windows of ``horizon_s`` in runs without stick. The residuals are the simulated minus the
+   measured angles of both discs. Single shooting over whole stick-slip records would face a
+   cost surface with a local minimum per cycle; segments keep it smooth.
+
+Parameters that are physically the same in all conditions (``shared``: by default the upper
+disc, the string and the inertias) are estimated jointly over all conditions; the lower-disc
+friction per condition. Torques and inertias are identifiable only up to a common scale from
+motion data: the scale comes from ``known`` (e.g. ``k_m`` from the motor's datasheet), whose
+parameters are held fixed.
+
+Uncertainty: the residuals are coloured (a segment's residuals are strongly correlated), so the
+Jacobian covariance ``s^2 (J^T J)^-1`` understates the errors. It is checked with a block
+bootstrap over segments (each replicate resamples whole segments, per condition, and takes one
+Gauss-Newton step from the optimum on the resampled residuals and Jacobian rows); the larger of
+the two standard errors is reported, with normal 95 % intervals. Parameters whose relative
+standard error exceeds ``poorly_determined`` or whose correlation with another exceeds 0.95 are
+flagged.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
+from scipy.optimize import least_squares
+from scipy.signal import savgol_filter
+
+from . import simulate as _sim
+from .logs import Condition, Run
+from .model import NOMINAL, UNITS, Parameters
+
+log = logging.getLogger(__name__)
+FloatArray = npt.NDArray[np.float64]
+
+UPPER_NAMES = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u")
+LOWER_NAMES = ("J_A", "T_sl", "T_cl", "omega_sl", "delta_sl", "b_l")
+FIT_NAMES = UPPER_NAMES + LOWER_NAMES
+#: Parameters shared by all conditions by default (upper disc, string, inertias).
+DEFAULT_SHARED = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u", "J_A")
+_LINEAR = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u", "J_A", "T_cl", "dT_l", "b_l")
+_NONLINEAR = ("omega_sl", "delta_sl")
+_LOWER_BOUNDS = {"J_u": 1e-6, "k_theta": 1e-6, "T_su": 0.0, "dT_su": -np.inf, "b_u": 0.0,
+                 "db_u": -np.inf, "J_A": 1e-6, "T_sl": 0.0, "T_cl": 0.0, "omega_sl": 1e-3,
+                 "delta_sl": 0.3, "b_l": 0.0}
+_UPPER_BOUNDS = {"delta_sl": 8.0}
+#: Output-error residual RMS [encoder counts] above which the model is reported as not fitting
+#: (ten times the 0.29 counts of quantisation noise alone).
+MISFIT_COUNTS = 3.0
+
+
+@dataclass(frozen=True, slots=True)
+class IdentificationSettings:
+    """Options of the identification (config block ``identification``).
+
+    ``shared``: parameters estimated jointly across conditions; ``equation_error``: stage 1 in
+    ``"weak_form"`` or, for comparison, with Savitzky-Golay ``"derivatives"``; ``window_s``
+    [s]: width of the weak-form test functions; ``stick_min_s`` [s]: shortest rest recognised
+    as a stick phase;
+    ``velocity_window_s`` [s]: Savitzky-Golay window for velocities (Stribeck term and initial
+    states only); ``pre_break_s`` [s]: how long before a measured break-away a segment starts
+    (the measured break-away lags the true one: the disc must first move by a count);
+    ``horizon_s`` [s]: segment length in slip-only stretches; ``max_segments_per_run``;
+    ``decimate``: use every n-th sample in the output-error residuals; ``bootstrap``: number of
+    replicates; ``bootstrap_block_s`` [s]: length of the stage-1 bootstrap blocks (about a
+    cycle: residuals within a block are correlated, across blocks nearly not);
+    ``output_error``: run stage 2; ``rtol``: simulator tolerance in stage 2;
+    ``poorly_determined``: relative standard error above which a parameter is flagged.
+    """
+
+    shared: tuple[str, ...] = DEFAULT_SHARED
+    equation_error: str = "weak_form"
+    window_s: float = 0.4
+    stick_min_s: float = 0.1
+    velocity_window_s: float = 0.2
+    pre_break_s: float = 1.0
+    horizon_s: float = 2.5
+    max_segments_per_run: int = 6
+    decimate: int = 4
+    bootstrap: int = 400
+    bootstrap_block_s: float = 5.0
+    output_error: bool = True
+    rtol: float = 1e-8
+    poorly_determined: float = 0.1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        unknown = set(self.shared) - set(FIT_NAMES)
+        if unknown:
+            raise ValueError(f"identification.shared: unknown parameter(s) {sorted(unknown)}; "
+                             f"choose from {list(FIT_NAMES)}")
+        object.__setattr__(self, "shared", tuple(self.shared))
+        if self.equation_error not in ("weak_form", "derivatives"):
+            raise ValueError("identification.equation_error must be 'weak_form' or "
+                             f"'derivatives', got {self.equation_error!r}")
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, object] | None) -> IdentificationSettings:
+        return cls(**dict(mapping or {}))
+
+
+# ---------------------------------------------------------------------------------------------
+# Preprocessing: quantum, stick phases, velocities
+# ---------------------------------------------------------------------------------------------
+def encoder_quantum(theta: FloatArray) -> float:
+    """The encoder's resolution [rad]: the largest ``q`` of which (nearly) every angle increment
+    is a whole multiple (so a disc that never moves by a single count is still read right)."""
+    d = np.abs(np.diff(np.asarray(theta, float)))
+    d = d[d > 1e-9]
+    if d.size == 0:
+        return 2 * np.pi / 1e4
+    q0 = float(np.min(d))
+    for k in range(1, 9):
+        q = q0 / k
+        frac = np.abs(d / q - np.round(d / q))
+        if np.mean(frac < 0.02) > 0.99:
+            return q
+    return q0  # not a quantised signal: the smallest increment stands in
+
+
+def stick_mask(t: FloatArray, theta: FloatArray, quantum: float, min_duration: float
+               ) -> npt.NDArray[np.bool_]:
+    """Samples at which the disc is at rest: over some window of ``min_duration`` containing
+    the sample, the angle stays within one encoder count (so a count flickering at rest does not
+    break a stick phase)."""
+    dt = float(np.median(np.diff(t)))
+    m = max(3, int(math.ceil(min_duration / dt)))
+    k = np.round((theta - theta[0]) / quantum)
+    spread = maximum_filter1d(k, m, origin=-(m // 2)) - minimum_filter1d(k, m, origin=-(m // 2))
+    quiet = spread <= 1.0  # the window starting at each sample is quiet
+    quiet[len(k) - m + 1:] = False
+    # Every sample covered by a quiet window is at rest.
+    covered = np.convolve(quiet.astype(float), np.ones(m))[: len(k)] > 0
+    return covered
+
+
+def _intervals(mask: npt.NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """``[i0, i1)`` index intervals where ``mask`` is True."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True))
+
+
+def _velocity(t: FloatArray, theta: FloatArray, rest: npt.NDArray[np.bool_], window_s: float
+              ) -> FloatArray:
+    """Savitzky-Golay velocity within each slip phase (exactly 0 at rest)."""
+    dt = float(np.median(np.diff(t)))
+    omega = np.zeros_like(theta)
+    w = max(5, int(round(window_s / dt)) | 1)
+    for i0, i1 in _intervals(~rest):
+        n = i1 - i0
+        if n < 5:
+            omega[i0:i1] = np.gradient(theta[i0:i1], t[i0:i1]) if n > 1 else 0.0
+            continue
+        wn = min(w, n if n % 2 else n - 1)
+        omega[i0:i1] = savgol_filter(theta[i0:i1], wn, min(3, wn - 2), deriv=1, delta=dt)
+    return omega
+
+
+@dataclass(frozen=True, slots=True)
+class Prepared:
+    """One run, prepared: stick masks, velocities and the voltage as steps."""
+
+    condition: str
+    run: str
+    t: FloatArray
+    u: FloatArray
+    theta_u: FloatArray
+    theta_l: FloatArray
+    omega_u: FloatArray
+    omega_l: FloatArray
+    rest_u: npt.NDArray[np.bool_]
+    rest_l: npt.NDArray[np.bool_]
+    quantum_u: float
+    quantum_l: float
+    u_times: FloatArray
+    u_values: FloatArray
+
+    @property
+    def alpha(self) -> FloatArray:
+        return self.theta_l - self.theta_u
+
+
+def prepare_run(condition: str, run: Run, settings: IdentificationSettings) -> Prepared:
+    t = np.asarray(run.t, float)
+    q_u, q_l = encoder_quantum(run.theta_u), encoder_quantum(run.theta_l)
+    rest_u = stick_mask(t, run.theta_u, q_u, settings.stick_min_s)
+    rest_l = stick_mask(t, run.theta_l, q_l, settings.stick_min_s)
+    change = np.flatnonzero(np.diff(run.u) != 0.0) + 1
+    starts = np.concatenate([[0], change])
+    return Prepared(
+        condition, run.run, t, np.asarray(run.u, float), np.asarray(run.theta_u, float),
+        np.asarray(run.theta_l, float),
+        _velocity(t, run.theta_u, rest_u, settings.velocity_window_s),
+        _velocity(t, run.theta_l, rest_l, settings.velocity_window_s), rest_u, rest_l, q_u,
+        q_l, t[starts].copy(), np.asarray(run.u, float)[starts].copy(),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Stage 1: weak-form equation error
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class _Windows:
+    """Weak-form integrals of one disc's windows (one row per window)."""
+
+    condition: npt.NDArray[np.int64]
+    segment: npt.NDArray[np.int64]  # cluster id for the bootstrap
+    direction: FloatArray
+    I0: FloatArray  # int phi
+    I2: FloatArray  # int theta phi''
+    I1: FloatArray  # int theta phi'
+    Ialpha: FloatArray
+    Iu: FloatArray
+    omega: FloatArray  # velocity samples of all windows, concatenated (Stribeck term)
+    weights: FloatArray  # phi * quadrature weight at those samples
+    starts: npt.NDArray[np.int64]  # where each window's samples begin in omega, weights
+    t_mid: FloatArray
+    run: list[str]
+
+    @classmethod
+    def from_columns(cls, cols: dict[str, list]) -> _Windows:
+        arr = {k: np.asarray(v, dtype=np.int64 if k in ("condition", "segment") else float)
+               for k, v in cols.items() if k not in ("omega", "weights", "run")}
+        lengths = [len(o) for o in cols["omega"]]
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+        flat = (np.concatenate(cols["omega"]) if lengths else np.zeros(0),
+                np.concatenate(cols["weights"]) if lengths else np.zeros(0))
+        return cls(**arr, omega=flat[0], weights=flat[1], starts=starts, run=cols["run"])
+
+    def window_sums(self, values: FloatArray) -> FloatArray:
+        """Per window: the sum of ``weights * values`` over its samples."""
+        if self.starts.size == 0:
+            return np.zeros(0)
+        return np.add.reduceat(self.weights * values, self.starts)
+
+
+_WINDOW_COLUMNS = ("condition", "segment", "direction", "I0", "I2", "I1", "Ialpha", "Iu",
+                   "omega", "weights", "t_mid", "run")
+
+
+def _phi(n: int, dt: float):
+    s = np.linspace(-1.0, 1.0, n)
+    h = 0.5 * (n - 1) * dt
+    one = 1.0 - s * s
+    phi = one**3
+    d1 = -6.0 * s * one**2 / h
+    d2 = (-6.0 * one**2 + 24.0 * s * s * one) / h**2
+    w = np.full(n, dt)
+    w[0] = w[-1] = 0.5 * dt
+    return phi, d1, d2, w
+
+
+def _windows(runs: Sequence[Prepared], disc: str, cond_index: Mapping[str, int],
+             settings: IdentificationSettings, segment_offset: int = 0) -> _Windows:
+    cols: dict[str, list] = {k: [] for k in _WINDOW_COLUMNS}
+    seg = segment_offset
+    for r in runs:
+        dt = float(np.median(np.diff(r.t)))
+        m = max(9, int(round(settings.window_s / dt)) | 1)
+        theta = r.theta_u if disc == "upper" else r.theta_l
+        rest = r.rest_u if disc == "upper" else r.rest_l
+        omega = r.omega_u if disc == "upper" else r.omega_l
+        phi, d1, d2, w = _phi(m, dt)
+        alpha = r.alpha
+        for i0, i1 in _intervals(~rest):
+            seg += 1
+            # Keep clear of the stick boundaries, where the velocity estimate is poorest.
+            i0, i1 = i0 + 2, i1 - 2
+            for a in range(i0, i1 - m + 1, m // 2):
+                sl = slice(a, a + m)
+                om = omega[sl]
+                direction = np.sign(np.sum(om))
+                if direction == 0 or np.any(np.sign(om) == -direction) and np.abs(om).min() > 0:
+                    continue  # a reversal inside the window: skip
+                cols["condition"].append(cond_index[r.condition])
+                cols["segment"].append(seg)
+                cols["direction"].append(direction)
+                cols["I0"].append(np.sum(w * phi))
+                # Centred angles: the discrete sums of phi', phi'' are not exactly 0, and the
+                # angles grow to hundreds of radians.
+                th = theta[sl] - theta[a + m // 2]
+                cols["I2"].append(np.sum(w * th * d2))
+                cols["I1"].append(np.sum(w * th * d1))
+                cols["Ialpha"].append(np.sum(w * alpha[sl] * phi))
+                cols["Iu"].append(np.sum(w * r.u[sl] * phi))
+                cols["omega"].append(om.copy())
+                cols["weights"].append(w * phi)
+                cols["t_mid"].append(r.t[a + m // 2])
+                cols["run"].append(r.run)
+    return _Windows.from_columns(cols)
+
+
+def _samples(runs: Sequence[Prepared], disc: str, cond_index: Mapping[str, int],
+             settings: IdentificationSettings, segment_offset: int = 0) -> _Windows:
+    """The classical alternative to the weak form: the equations of motion at each slip sample
+    with Savitzky-Golay velocities and accelerations. Written as one-sample "windows" with
+    ``I0 = 1, I2 = w', I1 = -w`` so that the same design matrix serves (kept for the test that
+    chose the weak form, and for comparisons)."""
+    cols: dict[str, list] = {k: [] for k in _WINDOW_COLUMNS}
+    seg = segment_offset
+    for r in runs:
+        dt = float(np.median(np.diff(r.t)))
+        w = max(7, int(round(settings.velocity_window_s / dt)) | 1)
+        theta = r.theta_u if disc == "upper" else r.theta_l
+        rest = r.rest_u if disc == "upper" else r.rest_l
+        for i0, i1 in _intervals(~rest):
+            seg += 1
+            i0, i1 = i0 + 2, i1 - 2
+            if i1 - i0 < w:
+                continue
+            sl = slice(i0, i1)
+            om = savgol_filter(theta[sl], w, 3, deriv=1, delta=dt)
+            acc = savgol_filter(theta[sl], w, 3, deriv=2, delta=dt)
+            keep = np.abs(om) > 0
+            n = int(keep.sum())
+            cols["condition"] += [cond_index[r.condition]] * n
+            cols["segment"] += [seg] * n
+            cols["direction"] += list(np.sign(om[keep]))
+            cols["I0"] += [1.0] * n
+            cols["I2"] += list(acc[keep])
+            cols["I1"] += list(-om[keep])
+            cols["Ialpha"] += list(r.alpha[sl][keep])
+            cols["Iu"] += list(r.u[sl][keep])
+            cols["omega"] += [np.array([x]) for x in om[keep]]
+            cols["weights"] += [np.ones(1)] * n
+            cols["t_mid"] += list(r.t[sl][keep])
+            cols["run"] += [r.run] * n
+    return _Windows.from_columns(cols)
+
+
+class _Layout:
+    """Where each condition's parameters live in a joint parameter vector."""
+
+    def __init__(self, names: Sequence[str], shared: Sequence[str], n_conditions: int):
+        self.names = tuple(names)
+        self.index: dict[tuple[str, int], int] = {}
+        self.labels: list[tuple[str, str]] = []
+        k = 0
+        for name in self.names:
+            if name in shared:
+                for c in range(n_conditions):
+                    self.index[(name, c)] = k
+                self.labels.append((name, "shared"))
+                k += 1
+            else:
+                for c in range(n_conditions):
+                    self.index[(name, c)] = k
+                    self.labels.append((name, str(c)))
+                    k += 1
+        self.size = k
+
+    def column(self, name: str, cond: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+        return np.array([self.index[(name, int(c))] for c in cond], dtype=np.int64)
+
+
+def _stribeck_integrals(win: _Windows, omega_sl: FloatArray, delta_sl: FloatArray) -> FloatArray:
+    """Per window: int exp(-|w_l/omega_sl|^delta_sl) phi dt, with its condition's values."""
+    lengths = np.diff(np.append(win.starts, win.omega.size))
+    cond = np.repeat(win.condition, lengths)
+    return win.window_sums(np.exp(-(np.abs(win.omega / omega_sl[cond]) ** delta_sl[cond])))
+
+
+def _design(up: _Windows, lo: _Windows, lin: _Layout, known: list[dict[str, float]],
+            e_lower: FloatArray):
+    """Linear system A x = y of the weak-form equations; ``known`` values move to ``y``."""
+    n_up, n_lo = len(up.I0), len(lo.I0)
+    A = np.zeros((n_up + n_lo, lin.size))
+    y = np.zeros(n_up + n_lo)
+    rows_up = np.arange(n_up)
+    upper_terms = {"J_u": up.I2, "k_theta": -up.Ialpha, "T_su": up.direction * up.I0,
+                   "dT_su": up.I0, "b_u": -up.I1, "db_u": -up.direction * up.I1}
+    k_m = np.array([known[c]["k_m"] for c in up.condition]) if n_up else np.zeros(0)
+    y[:n_up] = k_m * up.Iu
+    rows_lo = n_up + np.arange(n_lo)
+    lower_terms = {"J_A": lo.I2, "k_theta": lo.Ialpha, "T_cl": lo.direction * lo.I0,
+                   "dT_l": lo.direction * e_lower, "b_l": -lo.I1}
+    for terms, rows, cond in ((upper_terms, rows_up, up.condition),
+                              (lower_terms, rows_lo, lo.condition)):
+        for name, values in terms.items():
+            for c in np.unique(cond):
+                sel = cond == c
+                if name in known[c]:  # a fixed parameter: its term goes to the right side
+                    y[rows[sel]] -= known[c][name] * values[sel]
+                else:
+                    A[rows[sel], lin.index[(name, int(c))]] += values[sel]
+    return A, y
+
+
+@dataclass(frozen=True, slots=True)
+class EquationErrorFit:
+    """Result of stage 1 for all conditions."""
+
+    values: list[dict[str, float]]  # per condition, every FIT_NAME
+    standard_errors: list[dict[str, float]]
+    rms_upper: float
+    rms_lower: float
+    n_windows_upper: int
+    n_windows_lower: int
+    friction_samples: pd.DataFrame
+
+
+def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
+                       known: Sequence[Mapping[str, float]], settings: IdentificationSettings,
+                       *, bootstrap: int | None = None) -> EquationErrorFit:
+    """Stage 1 (see module docstring) over all conditions jointly."""
+    cond_index = {c: i for i, c in enumerate(conditions)}
+    nc = len(conditions)
+    known = [dict(k) for k in known]
+    rows = {"weak_form": _windows, "derivatives": _samples}[settings.equation_error]
+    up = rows(prepared, "upper", cond_index, settings)
+    lo = rows(prepared, "lower", cond_index, settings, segment_offset=10**6)
+    if len(lo.I0) == 0:
+        raise ValueError("no slip phases of the lower disc long enough for the weak form: "
+                         f"need windows of {settings.window_s} s")
+    # The lower equation is homogeneous: its scale comes from k_theta, which the upper
+    # equation ties to the known k_m. So the upper disc is solved first, then the lower disc
+    # with the upper disc's values fixed.
+    lin = _Layout(_LINEAR, [n for n in settings.shared if n in _LINEAR], nc)
+    nl = _Layout(_NONLINEAR, [n for n in settings.shared if n in _NONLINEAR], nc)
+    n_up = len(up.I0)
+    upper_cols = sorted({lin.index[(n, c)] for n in UPPER_NAMES for c in range(nc)
+                         if n not in known[c]})
+    A, y = _design(up, lo, lin, known, np.zeros(len(lo.I0)))
+    x_up, *_ = np.linalg.lstsq(A[:n_up][:, upper_cols], y[:n_up], rcond=None)
+    res_up = A[:n_up][:, upper_cols] @ x_up - y[:n_up]
+    s_up = float(np.sqrt(np.mean(res_up**2))) if n_up else float("nan")
+    known_lower = [dict(known[c]) for c in range(nc)]
+    for c in range(nc):
+        for n in UPPER_NAMES:
+            if n not in known[c]:
+                known_lower[c][n] = float(x_up[upper_cols.index(lin.index[(n, c)])])
+    lower_cols = sorted({lin.index[(n, c)] for n in ("J_A", "T_cl", "dT_l", "b_l")
+                         for c in range(nc) if n not in known[c]})
+
+    def solve_lower(z):
+        om, de = unpack_nl(z)
+        A, y = _design(up, lo, lin, known_lower, _stribeck_integrals(lo, om, de))
+        A_lo, y_lo = A[n_up:][:, lower_cols], y[n_up:]
+        x, *_ = np.linalg.lstsq(A_lo, y_lo, rcond=None)
+        return x, A_lo @ x - y_lo, A_lo, y_lo
+
+    def unpack_nl(z):
+        om = np.array([math.exp(z[nl.index[("omega_sl", c)]]) for c in range(nc)])
+        de = np.array([math.exp(z[nl.index[("delta_sl", c)]]) for c in range(nc)])
+        return om, de
+
+    z0 = np.zeros(nl.size)
+    for (name, c), k in nl.index.items():
+        z0[k] = math.log(known[c].get(name, getattr(NOMINAL, name)))
+    z = _grid_start(lambda zz: solve_lower(zz)[1], z0, nl, nc)
+    bounds = (np.log([0.01 if n == "omega_sl" else 0.5 for n, _ in nl.labels]),
+              np.log([100.0 if n == "omega_sl" else 6.0 for n, _ in nl.labels]))
+    z = least_squares(lambda zz: solve_lower(zz)[1], z, bounds=bounds, method="trf").x
+    x_lo, res_lo, A_lo, y_lo = solve_lower(z)
+    s_lo = float(np.sqrt(np.mean(res_lo**2)))
+    x = np.zeros(lin.size)
+    x[upper_cols] = x_up
+    x[lower_cols] = x_lo
+    values = _unpack_linear(x, z, lin, nl, known, nc)
+
+    # Block bootstrap over slip phases (clusters) for the standard errors.
+    # (The nonlinear parameters are held at their estimate: their spread is left to stage 2.)
+    rng = np.random.default_rng(settings.seed)
+    A_up, y_up = A[:n_up][:, upper_cols], y[:n_up]
+    groups_up = _blocks(up, settings.bootstrap_block_s)
+    groups_lo = _blocks(lo, settings.bootstrap_block_s)
+    reps = []
+    for _ in range(settings.bootstrap if bootstrap is None else bootstrap):
+        iu = np.concatenate([groups_up[k] for k in rng.integers(0, len(groups_up),
+                                                                 len(groups_up))])
+        il = np.concatenate([groups_lo[k] for k in rng.integers(0, len(groups_lo),
+                                                                 len(groups_lo))])
+        xb = np.zeros(lin.size)
+        xb[upper_cols] = np.linalg.lstsq(A_up[iu], y_up[iu], rcond=None)[0]
+        xb[lower_cols] = np.linalg.lstsq(A_lo[il], y_lo[il], rcond=None)[0]
+        reps.append(_unpack_linear(xb, z, lin, nl, known, nc))
+    ses = [{name: float(np.std([r[c][name] for r in reps], ddof=1)) if reps else float("nan")
+            for name in FIT_NAMES} for c in range(nc)]
+
+    om, de = unpack_nl(z)
+    samples = _friction_samples(lo, values, conditions, om, de)
+    return EquationErrorFit(values, ses, float(s_up), float(s_lo), len(up.I0), len(lo.I0),
+                            samples)
+
+
+def _blocks(win: _Windows, block_s: float) -> list[npt.NDArray[np.int64]]:
+    """Bootstrap blocks: the windows of one slip phase within ``block_s`` of each other."""
+    key = win.segment * 10**6 + np.floor(win.t_mid / block_s).astype(np.int64)
+    return [np.flatnonzero(key == k) for k in np.unique(key)]
+
+
+def _grid_start(residual, z0, nl: _Layout, nc: int):
+    """A coarse grid over (omega_sl, delta_sl), per condition, for a safe start of the
+    variable-projection fit (its cost has shallow valleys)."""
+    best, best_cost = z0.copy(), np.sum(residual(z0) ** 2)
+    for om in np.geomspace(0.2, 10.0, 9):
+        for de in (0.8, 1.2, 1.6, 2.0, 2.5, 3.0, 4.0):
+            z = z0.copy()
+            for c in range(nc):
+                z[nl.index[("omega_sl", c)]] = math.log(om)
+                z[nl.index[("delta_sl", c)]] = math.log(de)
+            cost = np.sum(residual(z) ** 2)
+            if cost < best_cost:
+                best, best_cost = z, cost
+    return best
+
+
+def _unpack_linear(x, z, lin: _Layout, nl: _Layout, known, nc) -> list[dict[str, float]]:
+    """Per condition: every FIT_NAME from the linear solution ``x`` (with ``dT_l = T_sl -
+    T_cl``) and the nonlinear parameters ``z`` (logarithms), known values as given."""
+    out = []
+    for c in range(nc):
+        v = {n: known[c][n] if n in known[c] else float(x[lin.index[(n, c)]])
+             for n in _LINEAR}
+        v["T_sl"] = v["T_cl"] + v.pop("dT_l")
+        for n in _NONLINEAR:
+            v[n] = known[c][n] if n in known[c] else math.exp(z[nl.index[(n, c)]])
+        out.append({n: float(v[n]) for n in FIT_NAMES})
+    return out
+
+
+def _friction_samples(lo: _Windows, values, conditions, om, de) -> pd.DataFrame:
+    """Per lower-disc window: phi-weighted mean velocity and friction torque, measured (from
+    the equation of motion in weak form) and modelled."""
+    rows = []
+    stribeck = _stribeck_integrals(lo, om, de)
+    for i in range(len(lo.I0)):
+        c = int(lo.condition[i])
+        v = values[c]
+        I0 = lo.I0[i]
+        measured = -(v["J_A"] * lo.I2[i] + v["k_theta"] * lo.Ialpha[i]) / I0
+        omega = -lo.I1[i] / I0
+        s = lo.direction[i]
+        model_t = (s * v["T_cl"] + s * (v["T_sl"] - v["T_cl"]) * stribeck[i] / I0
+                   + v["b_l"] * omega)
+        rows.append({"condition": conditions[c], "run": lo.run[i], "t": lo.t_mid[i],
+                     "omega_l": omega, "T_fl_measured": measured, "T_fl_model": model_t})
+    return pd.DataFrame(rows)
+
+
+# ---------------------------------------------------------------------------------------------
+# Stage 2: output error by multiple shooting
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """A stretch of one run simulated from its measured initial state."""
+
+    condition: int
+    run: str
+    i0: int
+    i1: int
+    t_eval: FloatArray
+    theta_u: FloatArray
+    theta_l: FloatArray
+    y0: FloatArray  # alpha, omega_u, omega_l, theta_u, W_motor, W_diss
+    lower_at_rest: bool
+    upper_at_rest: bool
+    u_times: FloatArray
+    u_values: FloatArray
+
+
+def make_segments(prepared: Sequence[Prepared], cond_index: Mapping[str, int],
+                  settings: IdentificationSettings) -> list[Segment]:
+    """One segment per lower-disc slip phase (from just before break-away into the next stick)
+    and ``horizon_s`` windows in long slip-only stretches; at most ``max_segments_per_run``
+    per run, spread evenly."""
+    out = []
+    for r in prepared:
+        dt = float(np.median(np.diff(r.t)))
+        pre = int(round(settings.pre_break_s / dt))
+        horizon = int(round(settings.horizon_s / dt))
+        spans = []
+        sticks = _intervals(r.rest_l)
+        for k, (s0, s1) in enumerate(sticks):
+            if s1 >= len(r.t) - 2:
+                continue
+            start = max(s0, s1 - pre)
+            nxt = sticks[k + 1][0] if k + 1 < len(sticks) else len(r.t) - 1
+            end = min(len(r.t) - 1, nxt + pre)
+            if end - start > 10:
+                spans.append((start, end))
+        for g0, g1 in _intervals(~r.rest_l):
+            a = g0 + 5
+            while a + horizon < g1 - 5:
+                spans.append((a, a + horizon))
+                a += 2 * horizon
+        spans.sort()
+        if len(spans) > settings.max_segments_per_run:
+            pick = np.linspace(0, len(spans) - 1, settings.max_segments_per_run).round()
+            spans = [spans[int(i)] for i in np.unique(pick)]
+        for i0, i1 in spans:
+            sl = slice(i0, i1 + 1, settings.decimate)
+            t_eval = r.t[sl].copy()
+            if t_eval[-1] != r.t[i1]:
+                t_eval = np.append(t_eval, r.t[i1])
+                th_u = np.append(r.theta_u[sl], r.theta_u[i1])
+                th_l = np.append(r.theta_l[sl], r.theta_l[i1])
+            else:
+                th_u, th_l = r.theta_u[sl].copy(), r.theta_l[sl].copy()
+            lower_rest = bool(r.rest_l[i0])
+            upper_rest = bool(r.rest_u[i0])
+            y0 = np.array([r.alpha[i0], 0.0 if upper_rest else r.omega_u[i0],
+                           0.0 if lower_rest else r.omega_l[i0], r.theta_u[i0], 0.0, 0.0])
+            k = np.searchsorted(r.u_times, r.t[i0], side="right") - 1
+            u_times = np.concatenate([[r.t[i0]], r.u_times[k + 1:]])
+            u_values = np.concatenate([[r.u_values[k]], r.u_values[k + 1:]])
+            keep = u_times <= r.t[i1]
+            out.append(Segment(cond_index[r.condition], r.run, i0, i1, t_eval, th_u, th_l, y0,
+                               lower_rest, upper_rest, u_times[keep], u_values[keep]))
+    return out
+
+
+_KINDS = np.array([0, 1], dtype=np.int64)
+_ZOFF = np.array([4, 4], dtype=np.int64)
+_NZ = np.array([0, 0], dtype=np.int64)
+
+
+def _mode(at_rest: bool, omega: float, T_req: float, lo: float, hi: float) -> int:
+    if not at_rest and omega != 0.0:
+        return 1 if omega > 0 else -1
+    return 1 if T_req > hi else (-1 if T_req < lo else 0)
+
+
+def simulate_segment(seg: Segment, v: Mapping[str, float], rtol: float,
+                     correction: Sequence[float] = (0.0, 0.0, 0.0)) -> FloatArray:
+    """Simulated ``[theta_u, theta_l]`` at the segment's samples (shape (n, 2)), from the
+    measured initial state plus ``correction`` of ``(alpha, omega_u, omega_l)``."""
+    mech = np.array([v["J_u"], v["J_A"], v["k_theta"], v["k_m"], v.get("c_theta", 0.0)])
+    fparams = np.array([[v["T_su"], v["dT_su"], v["b_u"], v["db_u"], 0.0],
+                        [v["T_sl"], v["T_cl"], v["omega_sl"], v["delta_sl"], v["b_l"]]])
+    y0 = seg.y0.copy()
+    y0[:3] += correction
+    u0 = seg.u_values[0]
+    coupling = v["k_theta"] * y0[0]
+    lim_u = (-(v["T_su"] - v["dT_su"]), v["T_su"] + v["dT_su"])
+    modes = np.array([
+        _mode(seg.upper_at_rest, y0[1], v["k_m"] * u0 + coupling, *lim_u),
+        _mode(seg.lower_at_rest, y0[2], -coupling, -v["T_sl"], v["T_sl"]),
+    ], dtype=np.int64)
+    # Steepest Stribeck slope, bounded by (T_sl - T_cl) delta_sl / omega_sl.
+    stribeck = abs(v["T_sl"] - v["T_cl"]) * v["delta_sl"] / v["omega_sl"]
+    max_step = _sim.max_step_from_rates(v["J_u"], v["J_A"], v["k_theta"],
+                                        v["b_u"] + abs(v["db_u"]), v["b_l"] + stribeck)
+    if modes[0] == 0:
+        y0[1] = 0.0
+    if modes[1] == 0:
+        y0[2] = 0.0
+    out = _sim._integrate(y0, modes, _KINDS, fparams, _ZOFF, _NZ, mech, seg.u_times,
+                          seg.u_values, float(seg.t_eval[0]), float(seg.t_eval[-1]),
+                          seg.t_eval, rtol, rtol * 1e-3, max_step, 2_000_000, 4096)
+    y = out[1]
+    return np.column_stack([y[:, 3], y[:, 3] + y[:, 0]])
+
+
+@dataclass(frozen=True, slots=True)
+class IdentificationResult:
+    """Identified parameters per condition, with uncertainty and fit statistics."""
+
+    conditions: tuple[str, ...]
+    values: list[dict[str, float]]
+    standard_errors: list[dict[str, dict[str, float]]]  # name -> {jacobian, bootstrap}
+    correlations: list[pd.DataFrame]
+    statistics: list[dict[str, float]]
+    shared: tuple[str, ...]
+    known: list[dict[str, float]]
+    equation_error: EquationErrorFit
+    warnings: list[list[str]] = field(default_factory=list)
+
+    def parameters(self, c: int) -> Parameters:
+        v = {**self.values[c], **self.known[c]}
+        full = {name: v.get(name, getattr(NOMINAL, name)) for name in UNITS}
+        return Parameters(**full, name=self.conditions[c])
+
+    def to_dict(self, c: int) -> dict[str, object]:
+        """The ``results/<condition>/params.json`` document of condition ``c``."""
+        params = {}
+        v = {**self.values[c], **self.known[c]}
+        for name in UNITS:
+            value = v.get(name, 0.0 if name == "c_theta" else getattr(NOMINAL, name))
+            entry: dict[str, object] = {"value": float(value), "unit": UNITS[name]}
+            if name in self.known[c]:
+                entry["status"] = "known"
+            elif name in self.values[c]:
+                se = self.standard_errors[c][name]
+                s = _larger(se)
+                entry.update(
+                    status="shared" if name in self.shared else "per condition",
+                    standard_error=s, ci95=[value - 1.96 * s, value + 1.96 * s],
+                    standard_error_jacobian=_finite_or_none(se["jacobian"]),
+                    standard_error_bootstrap=_finite_or_none(se["bootstrap"]),
+                    relative_standard_error=s / abs(value) if value else float("inf"),
+                )
+            else:
+                entry["status"] = "fixed (not in the model fitted)"
+            params[name] = entry
+        corr = self.correlations[c]
+        return {
+            "name": self.conditions[c],
+            "parameters": params,
+            "statistics": self.statistics[c],
+            "correlations": {a: {b: float(corr.loc[a, b]) for b in corr.columns}
+                             for a in corr.index},
+            "warnings": self.warnings[c],
+        }
+
+
+def _larger(se: Mapping[str, float]) -> float:
+    """The larger of the Jacobian and bootstrap standard errors (ignoring a missing one)."""
+    return max([x for x in (se["jacobian"], se["bootstrap"]) if np.isfinite(x)] or [np.nan])
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def identify(conditions: Sequence[Condition], settings: IdentificationSettings | None = None
+             ) -> IdentificationResult:
+    """Identify every condition's model (stage 1, then stage 2 unless disabled)."""
+    settings = settings or IdentificationSettings()
+    names = [c.id for c in conditions]
+    cond_index = {n: i for i, n in enumerate(names)}
+    known = [{k: float(v) for k, v in c.info.known.items()} for c in conditions]
+    for c, kn in zip(conditions, known, strict=True):
+        if not set(kn) & (set(UNITS) - {"omega_sl", "delta_sl"}):
+            raise ValueError(f"condition {c.id!r}: `known` fixes no torque/inertia scale")
+    prepared = [prepare_run(c.id, r, settings) for c in conditions for r in c.runs]
+    log.info("prepared %d runs of %d conditions", len(prepared), len(conditions))
+    ee = fit_equation_error(prepared, names, known, settings)
+    log.info("equation error: %d upper and %d lower windows; %s", ee.n_windows_upper,
+             ee.n_windows_lower, ee.values)
+    if not settings.output_error:
+        ses = [{n: {"jacobian": float("nan"), "bootstrap": ee.standard_errors[c][n]}
+                for n in FIT_NAMES if n not in known[c]} for c in range(len(names))]
+        stats = [{"stage": "equation_error", "rms_upper": ee.rms_upper,
+                  "rms_lower": ee.rms_lower} for _ in names]
+        corr = [pd.DataFrame() for _ in names]
+        return _finish(names, ee.values, ses, corr, stats, settings, known, ee)
+    return _output_error(prepared, names, cond_index, known, ee, settings)
+
+
+def _output_error(prepared, names, cond_index, known, ee, settings) -> IdentificationResult:
+    nc = len(names)
+    segments = make_segments(prepared, cond_index, settings)
+    free = [[n for n in FIT_NAMES if n not in known[c]] for c in range(nc)]
+    all_free = sorted({n for f in free for n in f}, key=FIT_NAMES.index)
+    lay = _Layout(all_free, [n for n in settings.shared if n in all_free], nc)
+    n_g = lay.size
+    # The upper disc is fitted as its forward and backward levels, T_cu(0+) = T_su + dT_su,
+    # T_cu(0-) = T_su - dT_su (and b_u +- db_u): both must be >= 0 (simple bounds), and data in
+    # one direction leave the other one visibly undetermined instead of hiding it in a clamp.
+    # `to_physical` maps this internal vector to the paper's parameters (linear).
+    to_physical = np.eye(n_g)
+    lb = np.array([_LOWER_BOUNDS[name] for name, _ in lay.labels])
+    ub = np.array([_UPPER_BOUNDS.get(name, np.inf) for name, _ in lay.labels])
+    for level, asym in (("T_su", "dT_su"), ("b_u", "db_u")):
+        pairs = {(lay.index[(level, c)], lay.index[(asym, c)]) for c in range(nc)
+                 if (level, c) in lay.index and (asym, c) in lay.index}
+        for kp, km in pairs:  # internal: kp = forward level, km = backward level
+            to_physical[kp, [kp, km]] = 0.5
+            to_physical[km, [kp, km]] = 0.5, -0.5
+            lb[km] = 0.0
+    g0_phys = np.zeros(n_g)
+    for (name, c), k in lay.index.items():
+        g0_phys[k] = ee.values[c][name]
+    g0 = np.clip(np.linalg.solve(to_physical, g0_phys), lb, ub)
+    q = [next((r.quantum_u, r.quantum_l) for r in prepared if r.condition == n) for n in names]
+
+    def values_of(g, c):
+        phys = to_physical @ g
+        v = dict(known[c])
+        for name in all_free:
+            if name not in known[c]:
+                v[name] = float(phys[lay.index[(name, c)]])
+        for name in FIT_NAMES:
+            v.setdefault(name, getattr(NOMINAL, name))
+        return v
+
+    # Multiple shooting: each segment's initial state is free too, started at the measured one
+    # (quantised angles put the measured alpha up to two counts off, which shifts the simulated
+    # break-away by milliseconds and the whole slip phase with it): corrections of alpha
+    # [counts], omega_u and, where the lower disc slips at the start, omega_l [rad/s].
+    n_d = [2 if seg.lower_at_rest else 3 for seg in segments]
+    d = [np.zeros(k) for k in n_d]
+
+    def seg_residual(i, vals, di):
+        seg = segments[i]
+        qu, ql = q[seg.condition]
+        corr = (di[0] * ql, di[1], di[2] if di.size > 2 else 0.0)
+        sim = simulate_segment(seg, vals[seg.condition], settings.rtol, corr)
+        out = np.concatenate([(sim[1:, 0] - seg.theta_u[1:]) / qu,
+                              (sim[1:, 1] - seg.theta_l[1:]) / ql])
+        return np.nan_to_num(out, nan=1e6, posinf=1e6, neginf=-1e6)
+
+    def all_residuals(g, d):
+        vals = [values_of(g, c) for c in range(nc)]
+        return [seg_residual(i, vals, d[i]) for i in range(len(segments))]
+
+    # Columns of g that move together in one finite-difference pass: a parameter's copies in
+    # different conditions touch disjoint segments.
+    passes = {}
+    for (name, _c), k in lay.index.items():
+        passes.setdefault(name, set()).add(k)
+    by_cond = [[i for i, sg in enumerate(segments) if sg.condition == c] for c in range(nc)]
+
+    def jacobians(g, d, r):
+        A = [np.zeros((ri.size, n_g)) for ri in r]
+        B = [np.zeros((ri.size, k)) for ri, k in zip(r, n_d, strict=True)]
+        for name, cols in passes.items():
+            gp = g.copy()
+            steps = {}
+            for k in cols:
+                h = 1e-5 * max(abs(g[k]), 1e-3)
+                gp[k] += h
+                steps[k] = h
+            vals = [values_of(gp, c) for c in range(nc)]
+            for k in cols:
+                conds = [c for c in range(nc) if lay.index.get((name, c)) == k]
+                for c in conds:
+                    for i in by_cond[c]:
+                        A[i][:, k] = (seg_residual(i, vals, d[i]) - r[i]) / steps[k]
+        vals = [values_of(g, c) for c in range(nc)]
+        for j in range(3):
+            for i in range(len(segments)):
+                if j < n_d[i]:
+                    dp = d[i].copy()
+                    h = 1e-5
+                    dp[j] += h
+                    B[i][:, j] = (seg_residual(i, vals, dp) - r[i]) / h
+        return A, B
+
+    def cost(r):
+        return 0.5 * sum(float(ri @ ri) for ri in r)
+
+    g = g0.copy()
+    r = all_residuals(g, d)
+    c0 = cost(r)
+    lam = 1e-3
+    n_iter = 0
+    message = "maximum number of iterations reached"
+    for n_iter in range(1, 41):
+        A, B = jacobians(g, d, r)
+        H_gg = sum(Ai.T @ Ai for Ai in A)
+        b_g = sum(Ai.T @ ri for Ai, ri in zip(A, r, strict=True))
+        improved = False
+        while lam < 1e10:
+            S = H_gg + lam * np.diag(np.diag(H_gg) + 1e-12)
+            s_vec = b_g.copy()
+            parts = []
+            for Ai, Bi, ri in zip(A, B, r, strict=True):
+                BtB = Bi.T @ Bi
+                M_inv = np.linalg.pinv(BtB + lam * np.diag(np.diag(BtB) + 1e-12))
+                AtB = Ai.T @ Bi
+                S -= AtB @ M_inv @ AtB.T
+                s_vec -= AtB @ M_inv @ (Bi.T @ ri)
+                parts.append((M_inv, Bi.T @ ri, AtB))
+            dg = -np.linalg.lstsq(S, s_vec, rcond=None)[0]
+            g_new = np.clip(g + dg, lb, ub)
+            dg = g_new - g
+            d_new = [di - M_inv @ (btr + AtB.T @ dg)
+                     for di, (M_inv, btr, AtB) in zip(d, parts, strict=True)]
+            r_new = all_residuals(g_new, d_new)
+            c_new = cost(r_new)
+            if c_new < cost(r):
+                improved = True
+                rel = (cost(r) - c_new) / max(cost(r), 1e-300)
+                g, d, r = g_new, d_new, r_new
+                lam = max(lam / 3.0, 1e-9)
+                break
+            lam *= 4.0
+        log.info("output error: iteration %d, cost %.6g (start %.6g), lambda %.1e", n_iter,
+                 cost(r), c0, lam)
+        if not improved:
+            message = "no further decrease of the cost"
+            break
+        if rel < 1e-7 or np.all(np.abs(dg) <= 1e-7 * np.maximum(np.abs(g), 1e-6)):
+            message = "converged (relative cost decrease or step below tolerance)"
+            break
+
+    # Standard errors: each segment's initial-state corrections are eliminated (Schur
+    # complement), leaving its contribution S_i, g_i to the normal equations of the model
+    # parameters.
+    A, B = jacobians(g, d, r)
+    n_res = sum(ri.size for ri in r)
+    s2 = 2.0 * cost(r) / max(1, n_res - n_g - sum(n_d))
+    S_i, g_i = [], []
+    for Ai, Bi, ri in zip(A, B, r, strict=True):
+        BtB_inv = np.linalg.pinv(Bi.T @ Bi)
+        AtB = Ai.T @ Bi
+        S_i.append(Ai.T @ Ai - AtB @ BtB_inv @ AtB.T)
+        g_i.append(Ai.T @ ri - AtB @ BtB_inv @ (Bi.T @ ri))
+    S_i, g_i = np.array(S_i), np.array(g_i)
+    cov = to_physical @ (s2 * np.linalg.pinv(S_i.sum(axis=0))) @ to_physical.T
+    se_jac = np.sqrt(np.clip(np.diag(cov), 0, None))
+    # Block bootstrap over segments (one per slip phase: cycles), stratified by condition:
+    # each replicate resamples whole segments and takes one Gauss-Newton step from the optimum
+    # on them. (Resampling whole runs instead would drop, in some replicates, the only run that
+    # determines a parameter, e.g. the negative staircase for the upper disc's asymmetry.)
+    rng = np.random.default_rng(settings.seed)
+    reps = []
+    for _ in range(settings.bootstrap):
+        pick = np.concatenate([rng.choice(group, size=len(group)) for group in by_cond])
+        reps.append(to_physical @ (g - np.linalg.lstsq(S_i[pick].sum(axis=0),
+                                                       g_i[pick].sum(axis=0), rcond=None)[0]))
+    se_boot = np.std(np.array(reps), axis=0, ddof=1) if reps else np.full(n_g, np.nan)
+    dd = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
+    corr_all = cov / np.outer(dd, dd)
+    values, ses, corrs, stats = [], [], [], []
+    for c in range(nc):
+        values.append({n: v for n, v in values_of(g, c).items() if n in FIT_NAMES})
+        ses.append({n: {"jacobian": float(se_jac[lay.index[(n, c)]]),
+                        "bootstrap": float(se_boot[lay.index[(n, c)]])} for n in free[c]})
+        idx = [lay.index[(n, c)] for n in free[c]]
+        corrs.append(pd.DataFrame(corr_all[np.ix_(idx, idx)], index=free[c], columns=free[c]))
+        mine = [r[i] for i in by_cond[c]]
+        upper = np.concatenate([ri[: ri.size // 2] for ri in mine])
+        lower = np.concatenate([ri[ri.size // 2:] for ri in mine])
+        stats.append({
+            "stage": "output_error", "segments": len(by_cond[c]),
+            "residuals": int(upper.size + lower.size),
+            "rms_theta_u_counts": float(np.sqrt(np.mean(upper**2))),
+            "rms_theta_l_counts": float(np.sqrt(np.mean(lower**2))),
+            "optimizer": message, "iterations": n_iter,
+            "equation_error_rms_upper": ee.rms_upper, "equation_error_rms_lower": ee.rms_lower,
+            "equation_error_windows": ee.n_windows_upper + ee.n_windows_lower,
+        })
+    return _finish(names, values, ses, corrs, stats, settings, known, ee)
+
+
+def _finish(names, values, ses, corrs, stats, settings, known, ee) -> IdentificationResult:
+    warnings = []
+    for c in range(len(names)):
+        w = []
+        for n, se in ses[c].items():
+            s = _larger(se)
+            if values[c][n] != 0 and s / abs(values[c][n]) > settings.poorly_determined:
+                w.append(f"{n} is poorly determined by the data: relative standard error "
+                         f"{s / abs(values[c][n]):.0%}")
+        for disc in ("u", "l"):
+            rms = stats[c].get(f"rms_theta_{disc}_counts", 0.0)
+            if rms > MISFIT_COUNTS:
+                w.append(f"the model does not reproduce the measured motion of the "
+                         f"{'upper' if disc == 'u' else 'lower'} disc: residual RMS {rms:.3g} "
+                         "encoder counts, where quantisation alone gives about 0.3: the "
+                         "estimates are a compromise, and the data hold structure the model "
+                         "lacks")
+        corr = corrs[c]
+        for i, a in enumerate(corr.index):
+            for b in corr.columns[i + 1:]:
+                if abs(corr.loc[a, b]) > 0.95:
+                    w.append(f"{a} and {b} are strongly correlated ({corr.loc[a, b]:+.3f}): "
+                             "the data determine a combination of them better than each")
+        warnings.append(w)
+    return IdentificationResult(tuple(names), values, ses, corrs, stats, settings.shared,
+                                [dict(k) for k in known], ee, warnings)
+
+
+# ---------------------------------------------------------------------------------------------
+# Outputs
+# ---------------------------------------------------------------------------------------------
+def result_document(result: IdentificationResult, settings: IdentificationSettings
+                    ) -> dict[str, object]:
+    """``results/identification/joint.json``: every condition's ``params.json`` document and
+    the settings used."""
+    import dataclasses
+
+    return {"settings": dataclasses.asdict(settings),
+            "conditions": {name: result.to_dict(c) for c, name in enumerate(result.conditions)}}
+
+
+def friction_fit_table(result: IdentificationResult) -> pd.DataFrame:
+    """Measured lower-disc friction samples with the identified model's value (all conditions).
+
+    Columns: ``condition``, ``run``, ``t`` [s] (window centre), ``omega_l`` [rad/s]
+    (phi-weighted mean velocity of the window), ``T_fl_measured`` [N m] (phi-weighted mean
+    friction torque from the equation of motion in weak form, with the identified ``J_A`` and
+    ``k_theta``), ``T_fl_model`` [N m] (the identified friction law over the same window).
+    """
+    samples = result.equation_error.friction_samples.copy()
+    if samples.empty:
+        return samples
+    # Re-evaluate with the final (stage-2) parameters.
+    for c, name in enumerate(result.conditions):
+        sel = samples.condition == name
+        law = result.parameters(c).lower_friction
+        w = samples.loc[sel, "omega_l"].to_numpy()
+        samples.loc[sel, "T_fl_model"] = law.T_c(w) * np.sign(w)
+    return samples

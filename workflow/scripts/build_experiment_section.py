@@ -1,0 +1,25 @@
+# `snakemake` is defined by Snakemake's script preamble.
+# ruff: noqa: F821
+"""The report's "Experimental bifurcation diagrams" section
+-> results/report/sections/experiment.json."""
+
+import json
+import logging
+from pathlib import Path
+
+from stickslip.experiment import read_table, report_section
+from stickslip.workflow import setup_logging
+
+setup_logging(snakemake.log[0])
+
+inp = snakemake.input
+experiments = {}
+for table, summary, *figures in zip(inp.tables, inp.summaries, inp.diagrams, inp.periods,
+                                    inp.timeseries, strict=True):
+    record = json.loads(Path(summary).read_text())
+    experiments[record["condition"]] = {
+        "table": read_table(table), "summary": record,
+        "figures": dict(zip(("diagram", "period", "timeseries"), figures, strict=True)),
+    }
+report_section(experiments).to_json(snakemake.output.section)
+logging.info("wrote %s (%d conditions)", snakemake.output.section, len(experiments))

@@ -1,0 +1,27 @@
+# `snakemake` is defined by Snakemake's script preamble.
+# ruff: noqa: F821
+"""Bifurcation diagram of one parameter set, friction variant or identified model ->
+continuation.csv, points.json and the figure (cf. Fig. 9)."""
+
+import logging
+from pathlib import Path
+
+from stickslip.continuation import run_continuation
+from stickslip.plotting import save_figure
+from stickslip.workflow import setup_logging
+
+setup_logging(snakemake.log[0])
+
+wildcards = dict(snakemake.wildcards.items())
+name = wildcards.get("variant") or wildcards.get("parameter_set") or wildcards["condition"]
+# An identified model is an input file (results/<condition>/params.json), a set a config spec.
+spec = getattr(snakemake.input, "model", None) or snakemake.params.spec
+overrides = snakemake.params.overrides
+logging.info("parameter set %r: spec %r, friction overrides %r", name, spec, overrides)
+
+diagram, figure = run_continuation(spec, name, snakemake.params.settings, overrides=overrides)
+
+diagram.write(Path(snakemake.output.table).parent)
+save_figure(figure, snakemake.output.figure)
+logging.info("wrote %s, %s and %s", snakemake.output.table, snakemake.output.points,
+             snakemake.output.figure)
