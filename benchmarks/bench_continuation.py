@@ -26,6 +26,7 @@ import json
 import time
 
 import numpy as np
+from bench_simulate import best_of  # benchmarks/ is on the path when run as a script
 
 from stickslip.continuation import (
     KIND_EQUILIBRIUM,
@@ -38,15 +39,6 @@ from stickslip.continuation import (
 )
 from stickslip.model import NOMINAL
 from stickslip.simulate import warm_up
-
-
-def _best_of(n, fn):
-    best, result = np.inf, None
-    for _ in range(n):
-        start = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, result
 
 
 def brute_force(table, points, method: str, every: int = 1) -> dict:
@@ -102,10 +94,10 @@ def main() -> None:
     compile_s = warm_up()
     bifurcation_diagram(NOMINAL, ContinuationSettings(u_max=0.5, u_step=0.05, seeds=()))
 
-    t_cont, diagram = _best_of(args.repeats, lambda: bifurcation_diagram(NOMINAL))
+    t_cont, diagram = best_of(args.repeats, lambda: bifurcation_diagram(NOMINAL))
     table, points = diagram.table, diagram.points
     tight = ContinuationSettings(rtol=1e-13, atol=1e-15, newton_tol=1e-10)
-    t_ref, reference = _best_of(1, lambda: bifurcation_diagram(NOMINAL, tight))
+    t_ref, reference = best_of(1, lambda: bifurcation_diagram(NOMINAL, tight))
     E, E_ref = points["E"]["u_c"], reference.points["E"]["u_c"]
 
     kernel = brute_force(table, points, "dop853", every)

@@ -36,7 +36,8 @@ def _first_call_seconds(cache_dir: str | None) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def _best_of(n: int, fn):
+def best_of(n: int, fn):
+    """Shortest wall time of ``n`` calls of ``fn`` [s], and its last result."""
     best, result = np.inf, None
     for _ in range(n):
         start = time.perf_counter()
@@ -64,9 +65,9 @@ def main() -> None:
         return simulate(NOMINAL, CASE["u_c"], t_eval, rtol=CASE["rtol"], atol=CASE["atol"],
                         method=method)
 
-    t_fast, fast = _best_of(args.repeats, lambda: run("dop853", t_span))
-    t_fast_dense, _ = _best_of(max(3, args.repeats // 5), lambda: run("dop853", t_dense))
-    t_ref, ref = _best_of(args.reference_repeats, lambda: run("solve_ivp", t_span))
+    t_fast, fast = best_of(args.repeats, lambda: run("dop853", t_span))
+    t_fast_dense, _ = best_of(max(3, args.repeats // 5), lambda: run("dop853", t_dense))
+    t_ref, ref = best_of(args.reference_repeats, lambda: run("solve_ivp", t_span))
 
     switches_agree = len(fast.switches) == len(ref.switches)
     dt_switch = (float(np.max(np.abs(fast.switches.t.to_numpy() - ref.switches.t.to_numpy())))
