@@ -609,6 +609,9 @@ class _Continuer:
                     break
             seg.points.append(nxt)
             u = nxt.y[U]
+            if len(seg.points) % 100 == 0:
+                log.info("  %s branch: %d orbits, at u_c = %.6f V", system.kind,
+                         len(seg.points), u)
             if not s.u_min <= u <= s.u_max:
                 seg.end = "range"
                 break
@@ -646,6 +649,7 @@ class _Continuer:
                 log.info("  %s branch stalls at u_c = %.6f V", system.kind, nxt.y[U])
                 break
             ds = min(ds_try * (1.5 if ds_try == ds else 1.0), s.ds_max)
+        log.info("  %s branch: %d orbits, end: %s", system.kind, len(seg.points), seg.end)
         return seg
 
     # -- branch ends ---------------------------------------------------------------------------

@@ -870,6 +870,8 @@ def _output_error(prepared, names, cond_index, known, ee, settings) -> Identific
     def cost(r):
         return 0.5 * sum(float(ri @ ri) for ri in r)
 
+    log.info("output error: %d segments, %d model parameters, Levenberg-Marquardt",
+             len(segments), n_g)
     g = g0.copy()
     r = all_residuals(g, d)
     c0 = cost(r)
@@ -915,6 +917,8 @@ def _output_error(prepared, names, cond_index, known, ee, settings) -> Identific
             message = "converged (relative cost decrease or step below tolerance)"
             break
 
+    log.info("output error: %s after %d iterations; standard errors (Jacobian, %d bootstrap "
+             "replicates)", message, n_iter, settings.bootstrap)
     # Standard errors: each segment's initial-state corrections are eliminated (Schur
     # complement), leaving its contribution S_i, g_i to the normal equations of the model
     # parameters.
