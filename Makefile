@@ -1,12 +1,17 @@
 # Two commands do everything on a fresh machine with python3 (see README):
 #   make report   install into .venv, then run the pipeline on data/raw -> reports/report.html
-#   make test     install into .venv, then run the test suite
+#   make test     install into .venv (and the browser, see `browser`), then run the test suite
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 CORES ?= 2
 
-.PHONY: install report test bench lint clean data data-check
+CHROMIUM ?= /usr/bin/chromium
+CHROMEDRIVER ?= /usr/bin/chromedriver
+CHROMIUM_FLAGS := --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
+  --disable-background-networking --disable-component-update --disable-sync --hide-scrollbars
+
+.PHONY: install browser report test bench lint clean data data-check screenshot
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,7 +24,21 @@ install: $(BIN)/.installed
 report: install
 	$(BIN)/snakemake --cores $(CORES)
 
-test: install
+# The browser test (tests/test_browser.py) needs Debian's chromium and chromedriver: installed
+# here when missing, as root with apt-get; otherwise a note says how, and the test skips (or
+# fails, under CI=true).
+browser:
+	@if [ -x $(CHROMIUM) ] && [ -x $(CHROMEDRIVER) ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing chromium and chromium-driver (apt-get) for the browser test"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+	    apt-get install -y -qq chromium chromium-driver >/dev/null; \
+	else \
+	  echo "note: no $(CHROMIUM) / $(CHROMEDRIVER), and not root with apt-get: the browser" \
+	    "test will be skipped (sudo apt-get install chromium chromium-driver)"; \
+	fi
+
+test: install browser
 	$(BIN)/python -m pytest -q
 
 bench: install
@@ -42,6 +61,13 @@ lint: install
 	$(BIN)/ruff check src tests benchmarks workflow/scripts
 	# snakemake --lint, accepting only its "no conda environment" lint (see the test)
 	$(BIN)/python -m pytest -q tests/test_workflow.py -k lint
+
+# The report's first screen, 1280x800, as shown in the README (docs/report-screenshot.png).
+screenshot: browser
+	@test -f reports/report.html || { echo "no reports/report.html: run make report first"; exit 1; }
+	@tmp=$$(mktemp -d) && $(CHROMIUM) $(CHROMIUM_FLAGS) --user-data-dir=$$tmp \
+	  --window-size=1280,800 --screenshot=docs/report-screenshot.png \
+	  "file://$(CURDIR)/reports/report.html" 2>/dev/null; rc=$$?; rm -rf $$tmp; exit $$rc
 
 clean:
 	rm -rf results reports logs .snakemake

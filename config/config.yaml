@@ -12,7 +12,8 @@
 parameter_sets:
   nominal: nominal
 
-# Input data.
+# Input data. `snakemake --config raw=PATH` runs on another folder without editing this file
+# (the top-level key `raw` overrides data.raw).
 data:
   raw: data/raw          # directory of the raw measurement logs, one sub-directory per condition
 

@@ -3,64 +3,31 @@ run of a small configuration in a temporary directory."""
 
 from __future__ import annotations
 
+import copy
 import json
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from conftest import (
+    REPO,
+    SMALL_CONDITION,
+    copy_workdir,
+    make_workdir,
+    shipped_config,
+    snakemake,
+)
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 from stickslip.model import NOMINAL
 from stickslip.report import format_cell
 
-REPO = Path(__file__).resolve().parents[1]
 SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
-SHIPPED_CONFIG = REPO / "config" / "config.yaml"
 
 #: Lints accepted from `snakemake --lint`: the jobs run in the project's venv, on purpose.
 ACCEPTED_LINTS = {"Specify a conda environment or container for each rule."}
-
-
-def snakemake(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run the venv's Snakemake in ``cwd``; stdout and stderr together in ``.stdout``."""
-    return subprocess.run(
-        [sys.executable, "-m", "snakemake", *args],
-        cwd=cwd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        timeout=timeout,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-
-
-#: A small shipped condition, linked into test working directories as their data/raw.
-SMALL_CONDITION = "F7.5N_25-30C"
-
-
-def make_workdir(path: Path, config: dict, conditions: tuple[str, ...] = (SMALL_CONDITION,)
-                 ) -> Path:
-    """A working directory with the repository's workflow (symlinked), ``config``, and a
-    ``data/raw`` holding links to the shipped ``conditions``."""
-    path.mkdir(parents=True, exist_ok=True)
-    for name in ("Snakefile", "workflow", "profiles"):
-        (path / name).symlink_to(REPO / name)
-    raw = path / "data" / "raw"
-    raw.mkdir(parents=True)
-    for name in conditions:
-        (raw / name).symlink_to(REPO / "data" / "raw" / name)
-    (path / "config").mkdir()
-    (path / "config" / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
-    return path
-
-
-def shipped_config() -> dict:
-    return yaml.safe_load(SHIPPED_CONFIG.read_text())
 
 
 # -- the shipped workflow ----------------------------------------------------------------------
@@ -158,22 +125,11 @@ def test_config_checks_beyond_the_schema(tmp_path):
 
 # -- end to end --------------------------------------------------------------------------------
 @pytest.mark.slow
-def test_end_to_end_small_config(tmp_path):
-    workdir = tmp_path / "run"
-    config = shipped_config()
-    config["parameter_sets"] = {
-        "nominal": "nominal",
-        "weak_stribeck": {"base": "nominal", "T_sl": 0.15, "omega_sl": 2.0},
-        "from_file": "params/from_file.yaml",
-    }
-    config["report"] = {"title": "End-to-end test", "friction_omega_max": 3.0}
-    config["continuation"]["friction_variants"] = {}  # tested in test_continuation.py
-    make_workdir(workdir, config)
-    (workdir / "params").mkdir()
-    NOMINAL.replace(b_l=0.05).to_yaml(workdir / "params" / "from_file.yaml")
-
-    result = snakemake("--cores", "2", cwd=workdir)
-    assert result.returncode == 0, result.stdout
+def test_end_to_end_small_config(e2e_run, tmp_path):
+    # The run itself is the session fixture (tests/conftest.py); this test changes the config,
+    # so it works on a copy.
+    workdir = copy_workdir(e2e_run.workdir, tmp_path / "run")
+    config = copy.deepcopy(e2e_run.config)
 
     html = (workdir / "reports" / "report.html").read_text(encoding="utf-8")
     assert "<title>End-to-end test</title>" in html

@@ -63,9 +63,10 @@ check_config(config)
 
 
 # ---------------------------------------------------------------------------------------------
-# Conditions: one sub-folder of data.raw each, found when the workflow starts
+# Conditions: one sub-folder of the raw data folder each, found when the workflow starts. The
+# folder is `raw` if given (`snakemake --config raw=PATH`, no file edited), else data.raw.
 # ---------------------------------------------------------------------------------------------
-RAW = Path(config["data"]["raw"])
+RAW = Path(config.get("raw") or config["data"]["raw"])
 CONDITIONS = discover_conditions(RAW)
 
 

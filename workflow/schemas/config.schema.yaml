@@ -56,6 +56,14 @@ properties:
           description: built-in set name or parameter file path (.yaml, .yml, .json)
         - $ref: "#/$defs/overrides"
 
+  raw:
+    type: string
+    minLength: 1
+    description: >-
+      directory of the raw measurement logs, overriding data.raw; meant for the command line,
+      `snakemake --config raw=PATH`, to run the workflow on another data folder without editing
+      a file
+
   data:
     type: object
     additionalProperties: false
