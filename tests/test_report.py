@@ -21,6 +21,7 @@ from stickslip.report import (
     Report,
     Section,
     comparison_table,
+    dangling_links,
     details,
     figure_html,
     format_cell,
@@ -32,7 +33,12 @@ from stickslip.report import (
     paragraph,
     properties_table,
     render_html,
+    run_dependent,
+    save_png,
+    short_commit,
+    strip_png_metadata,
     thresholds_table,
+    without_run_dependent,
     write_report,
 )
 
@@ -337,6 +343,65 @@ def test_write_report_from_section_files(tmp_path, png_file):
     html = out.read_text(encoding="utf-8")
     assert html.index(">One</h2>") < html.index(">Two</h2>")
     assert "<code>a</code></td><td>1</td>" in html
+
+
+def test_render_html_is_deterministic_and_shows_the_commit(png_file):
+    sections = (Section("One", blocks=(figure_html(png_file), paragraph("x"))),)
+    first = render_html(Report("T", sections, commit="0123456789abcdef" * 2 + "01234567-dirty"))
+    again = render_html(Report("T", sections, commit="0123456789abcdef" * 2 + "01234567-dirty"))
+    assert first == again  # no generation time
+    assert "commit <code>0123456789ab-dirty</code>" in first
+    assert "generated" not in first
+    assert "@media print" in first and "beforeprint" in first  # printable, folds opened
+    assert short_commit("unknown") == "unknown" and short_commit("abc") == "abc"
+
+
+def test_internal_links_must_resolve():
+    table = html_table(pd.DataFrame({"condition": ["a<b", "c"], "x": [1.0, 2.0]}),
+                       links={"condition": {"a<b": "data-a-b"}})
+    assert '<td><a href="#data-a-b">a&lt;b</a></td>' in table
+    assert "<td>c</td>" in table
+    target = Section("Target", anchor="data-a-b")
+    render_html(Report("T", (Section("S", blocks=(table,)), target)))
+    with pytest.raises(ValueError, match=r"no section has: \['data-a-b'\]"):
+        render_html(Report("T", (Section("S", blocks=(table,)),)))
+    assert dangling_links('<a href="#x"></a><p id="y"></p><a href="#y"></a>') == ["x"]
+
+
+def test_run_dependent_blocks_are_removed_for_comparison():
+    blocks = (paragraph("stable"), run_dependent(paragraph("took 1.23 s")))
+    other = (paragraph("stable"), run_dependent(paragraph("took 4.56 s")))
+    a = render_html(Report("T", (Section("S", blocks=blocks),)))
+    b = render_html(Report("T", (Section("S", blocks=other),)))
+    assert a != b
+    assert without_run_dependent(a) == without_run_dependent(b)
+    assert "took" not in without_run_dependent(a) and "stable" in without_run_dependent(a)
+
+
+def png_chunks(data: bytes) -> list[bytes]:
+    kinds, pos = [], 8
+    while pos < len(data):
+        length = int.from_bytes(data[pos:pos + 4], "big")
+        kinds.append(data[pos + 4:pos + 8])
+        pos += 12 + length
+    return kinds
+
+
+def test_embedded_pngs_have_no_metadata_and_are_reproducible(tmp_path):
+    fig = Figure(figsize=(2, 1))
+    fig.add_subplot().plot([0, 1], [1, 0])
+    fig.savefig(tmp_path / "with_text.png", metadata={"Software": "x", "Comment": "made now"})
+    raw = (tmp_path / "with_text.png").read_bytes()
+    assert b"tEXt" in png_chunks(raw)
+    stripped = report.png_bytes(tmp_path / "with_text.png")
+    assert b"tEXt" not in png_chunks(stripped) and b"IDAT" in png_chunks(stripped)
+    assert png_chunks(stripped)[-1] == b"IEND" and stripped.startswith(PNG_SIGNATURE)
+    # the same figure gives the same bytes, however it is saved
+    assert report.png_bytes(fig) == report.png_bytes(fig)
+    assert save_png(fig, tmp_path / "a.png").read_bytes() == report.png_bytes(fig)
+    assert report.png_bytes(tmp_path / "with_text.png") == strip_png_metadata(stripped)
+    with pytest.raises(ValueError, match="truncated PNG"):
+        strip_png_metadata(raw[:-5])
 
 
 # -- friction figure ---------------------------------------------------------------------------

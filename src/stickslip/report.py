@@ -1,7 +1,11 @@
 """The project's self-contained HTML report (``reports/report.html``).
 
-A report is a header (title, package version, generation time, configuration summary) followed
-by a list of :class:`Section`\\ s. A section has a title, a sequence of HTML *blocks* and optional
+A report is a header (title, package version, git commit) followed by a table of contents and a
+list of :class:`Section`\\ s. The report is a pure function of its inputs: it holds no generation
+time (the commit and the provenance section say what made it), and its figures are PNGs without
+metadata, so identical inputs give an identical file -- except the blocks made with
+:func:`run_dependent` (the measured time per stage), which :func:`without_run_dependent` removes
+for a comparison. A section has a title, a sequence of HTML *blocks* and optional
 subsections. Blocks are made by the helpers below, which escape every piece of text they are
 given, so a block is trusted markup:
 
@@ -9,7 +13,8 @@ given, so a block is trusted markup:
 - :func:`html_table` -- a :class:`pandas.DataFrame` as a styled table, with an optional caption;
 - :func:`figure_html` -- a matplotlib :class:`~matplotlib.figure.Figure`, PNG bytes or a PNG file,
   embedded as a base64 ``data:`` URI (the report is one file, with no external resources);
-- :func:`details` -- blocks folded under a summary line.
+- :func:`details` -- blocks folded under a summary line;
+- :func:`run_dependent` -- blocks whose content changes from run to run (timings).
 
 Each pipeline stage contributes one section. In the workflow a stage's rule writes its section
 to ``results/report/sections/<stage>.json`` (:meth:`Section.to_json`), and the ``render_report``
@@ -36,7 +41,6 @@ import math
 import re
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -60,6 +64,10 @@ NOWRAP_COLUMNS: tuple[str, ...] = ("value", "unit", "range")
 INTERVAL_UNIT = "V"
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+#: PNG chunks that carry metadata (software, time, comments) and are dropped on embedding.
+_PNG_METADATA_CHUNKS = frozenset({b"tEXt", b"zTXt", b"iTXt", b"tIME"})
+#: CSS class of the blocks made by :func:`run_dependent`.
+RUN_DEPENDENT_CLASS = "run-dependent"
 _TEMPLATE = "report.html.j2"
 
 
@@ -144,6 +152,22 @@ def details(summary: str, *blocks: str, open: bool = False) -> str:
     return f"<details{attr}><summary>{escape(summary)}</summary>\n{body}\n</details>"
 
 
+def run_dependent(*blocks: str) -> str:
+    """``blocks`` marked as changing from run to run with identical inputs (measured times);
+    :func:`without_run_dependent` removes them, e.g. to compare two reports."""
+    body = "\n".join(blocks)
+    return f'<div class="{RUN_DEPENDENT_CLASS}">\n{body}\n</div>'
+
+
+_RUN_DEPENDENT_RE = re.compile(
+    rf'<div class="{RUN_DEPENDENT_CLASS}">\n.*?\n</div>(?=\n|$)', flags=re.DOTALL)
+
+
+def without_run_dependent(html: str) -> str:
+    """``html`` without the blocks made by :func:`run_dependent` (they hold no ``<div>``)."""
+    return _RUN_DEPENDENT_RE.sub(f'<div class="{RUN_DEPENDENT_CLASS}"></div>', html)
+
+
 def html_table(
     df: pd.DataFrame,
     *,
@@ -153,12 +177,15 @@ def html_table(
     na_rep: str = NA,
     css_class: str = "data",
     nowrap: Sequence[str] = NOWRAP_COLUMNS,
+    links: Mapping[str, Mapping[Any, str]] | None = None,
 ) -> str:
     """``df`` as a styled HTML table (cells escaped; styling from the report's stylesheet).
 
     Cells are shown with :func:`format_cell` (floats with ``float_format``, null/NaN as
     ``na_rep``, infinity as ``∞``). Cells of the columns named in ``nowrap`` are not broken
     across lines. A ``caption`` goes above the table; ``index`` shows the index as a column.
+    ``links`` maps a column to ``{cell value: anchor}``: those cells link to ``#anchor`` in the
+    report.
     """
     if not isinstance(df, pd.DataFrame):
         raise TypeError(f"html_table needs a pandas DataFrame, got {type(df).__name__}")
@@ -166,13 +193,16 @@ def html_table(
     columns = [str(c) for c in frame.columns]
     head = "".join(f"<th>{escape(c)}</th>" for c in columns)
     attrs = [' class="nowrap"' if c in nowrap else "" for c in columns]
+    targets = [dict((links or {}).get(c, {})) for c in columns]
     rows = []
     for row in frame.itertuples(index=False, name=None):
-        cells = "".join(
-            f"<td{attr}>{escape(format_cell(v, float_format=float_format, na_rep=na_rep))}</td>"
-            for v, attr in zip(row, attrs, strict=True)
-        )
-        rows.append(f"<tr>{cells}</tr>")
+        cells = []
+        for v, attr, target in zip(row, attrs, targets, strict=True):
+            text = escape(format_cell(v, float_format=float_format, na_rep=na_rep))
+            if target.get(v):
+                text = Markup(f'<a href="#{escape(target[v])}">{text}</a>')
+            cells.append(f"<td{attr}>{text}</td>")
+        rows.append(f"<tr>{''.join(cells)}</tr>")
     body = "\n".join(rows)
     cap = f"<figcaption>{escape(caption)}</figcaption>\n" if caption else ""
     return (
@@ -204,7 +234,7 @@ def png_bytes(figure: Figure | bytes | str | Path, dpi: float = DPI) -> bytes:
     """PNG data of a matplotlib ``Figure``, of PNG ``bytes`` (checked) or of a PNG file."""
     if isinstance(figure, Figure):
         buffer = io.BytesIO()
-        figure.savefig(buffer, format="png", dpi=dpi)
+        figure.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None})
         data = buffer.getvalue()
         source = "figure"
     elif isinstance(figure, bytes):
@@ -221,7 +251,31 @@ def png_bytes(figure: Figure | bytes | str | Path, dpi: float = DPI) -> bytes:
         )
     if not data.startswith(_PNG_SIGNATURE):
         raise ValueError(f"{source} is not PNG data (the report embeds PNG images only)")
-    return data
+    return strip_png_metadata(data)
+
+
+def strip_png_metadata(data: bytes) -> bytes:
+    """PNG ``data`` without its text and time chunks (matplotlib writes its version there), so
+    that the same image gives the same bytes whatever wrote it, and when."""
+    out, pos = [data[:8]], 8
+    while pos < len(data):
+        if pos + 12 > len(data):
+            raise ValueError("truncated PNG data")
+        length = int.from_bytes(data[pos:pos + 4], "big")
+        end = pos + 12 + length
+        if data[pos + 4:pos + 8] not in _PNG_METADATA_CHUNKS:
+            out.append(data[pos:end])
+        pos = end
+    return b"".join(out)
+
+
+def save_png(figure: Figure | bytes | str | Path, path: str | Path, dpi: float = DPI) -> Path:
+    """Write a figure as PNG without metadata (:func:`png_bytes`): the same figure gives the
+    same bytes."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(png_bytes(figure, dpi))
+    return path
 
 
 def png_data_uri(figure: Figure | bytes | str | Path, dpi: float = DPI) -> str:
@@ -547,15 +601,18 @@ def flatten_config(config: Mapping[str, Any], prefix: str = "") -> list[tuple[st
 class Report:
     """The header and sections of a report (see :func:`render_html`).
 
-    ``config`` is the configuration summary shown in the header; ``generated`` defaults to now
-    (UTC) and ``version`` to the installed stickslip version.
+    ``config``, if not empty, is shown folded in the header (the pipeline shows the resolved
+    configuration in its provenance section instead); ``version`` defaults to the installed
+    stickslip version; ``commit`` is the git commit of the code (:func:`stickslip.tracking.
+    git_commit`), shown in the header when given. There is no generation time: identical
+    inputs give an identical report.
     """
 
     title: str
     sections: tuple[Section, ...]
     config: Mapping[str, Any] = field(default_factory=dict)
     version: str = __version__
-    generated: datetime = field(default_factory=lambda: datetime.now(UTC))
+    commit: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sections", tuple(self.sections))
@@ -592,16 +649,38 @@ def _environment() -> jinja2.Environment:
     )
 
 
+def short_commit(commit: str) -> str:
+    """``commit`` shortened to 12 hex digits, keeping a ``-dirty`` suffix."""
+    head, dirty, _ = commit.partition("-dirty")
+    if re.fullmatch(r"[0-9a-f]{13,40}", head):
+        head = head[:12]
+    return head + dirty
+
+
+def dangling_links(html: str) -> list[str]:
+    """The internal link targets (``href="#x"``) of ``html`` that no element has as ``id``."""
+    ids = set(re.findall(r'\sid="([^"]+)"', html))
+    return sorted({t for t in re.findall(r'href="#([^"]*)"', html) if t not in ids})
+
+
 def render_html(report: Report) -> str:
-    """The report as one self-contained HTML document (template ``templates/report.html.j2``)."""
+    """The report as one self-contained HTML document (template ``templates/report.html.j2``).
+
+    Raises ``ValueError`` if an internal link points to no element of the report.
+    """
     template = _environment().get_template(_TEMPLATE)
-    return template.render(
+    html = template.render(
         title=report.title,
         version=report.version,
-        generated=report.generated.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        commit=short_commit(report.commit) if report.commit else "",
         config_rows=flatten_config(report.config),
         sections=_unique_anchors(report.sections),
     )
+    missing = dangling_links(html)
+    if missing:
+        raise ValueError(f"the report links to anchors that no section has: {missing}; give "
+                         "the sections these anchors or drop the links")
+    return html
 
 
 def write_report(
@@ -609,11 +688,13 @@ def write_report(
     title: str,
     sections: Iterable[Section | str | Path],
     config: Mapping[str, Any] | None = None,
+    commit: str = "",
 ) -> Path:
     """Render a report and write it to ``path``; ``sections`` are :class:`Section`\\ s or paths
     of section JSON files (:meth:`Section.to_json`), in report order."""
     loaded = tuple(s if isinstance(s, Section) else Section.load(s) for s in sections)
-    html = render_html(Report(title=title, sections=loaded, config=dict(config or {})))
+    html = render_html(Report(title=title, sections=loaded, config=dict(config or {}),
+                              commit=commit))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(html, encoding="utf-8")

@@ -13,6 +13,6 @@ write_report(
     snakemake.output.html,
     title=snakemake.params.title,
     sections=snakemake.input.sections,
-    config=snakemake.params.config,
+    commit=snakemake.params.commit,
 )
 logging.info("wrote %s from %d sections", snakemake.output.html, len(snakemake.input.sections))

@@ -1,0 +1,28 @@
+# `snakemake` is defined by Snakemake's script preamble.
+# ruff: noqa: F821
+"""The report's "Summary" section -> results/report/sections/summary.json."""
+
+import logging
+
+from stickslip.summary import summary_section
+from stickslip.tracking import (
+    changes_since_other_data,
+    read_history,
+    read_json_by_condition,
+    read_summary,
+)
+from stickslip.workflow import setup_logging
+
+setup_logging(snakemake.log[0])
+
+summary = read_summary(snakemake.input.summary)
+history = read_history(snakemake.params.history)  # a side file of summarise_conditions
+changes = changes_since_other_data(summary, history)
+section = summary_section(summary, read_json_by_condition(getattr(snakemake.input,
+                                                                 "discrepancy", [])),
+                          changes, history_entries=history["entry"].nunique(),
+                          history_file=snakemake.params.history,
+                          summary_file=snakemake.input.summary)
+section.to_json(snakemake.output.section)
+logging.info("wrote %s (%d conditions, %d changed values)", snakemake.output.section,
+             len(summary), len(changes))
