@@ -184,6 +184,8 @@ def test_history_appends_only_changes_and_keeps_old_bytes(tmp_path):
     assert len(appended) == len(first.columns)
     assert tr.latest_rows(history)["F7N_25-30C"]["T_sl"] == "0.5"
     assert not list(tmp_path.glob(".history.csv.*"))  # no temporary file left
+    (tmp_path / "plain.txt").write_text("")
+    assert path.stat().st_mode == (tmp_path / "plain.txt").stat().st_mode  # usual permissions
 
 
 def test_history_refuses_foreign_or_truncated_files(tmp_path):

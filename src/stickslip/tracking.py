@@ -67,7 +67,6 @@ import os
 import re
 import subprocess
 import sys
-import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -301,10 +300,10 @@ def append_history(summary: pd.DataFrame, path: str | Path,
         raise ValueError(f"{path}: the last line is incomplete; repair or move the file away")
     header = "" if old else ",".join(HISTORY_COLUMNS) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("wb", dir=path.parent, prefix=f".{path.name}.",
-                                     delete=False) as tmp:
-        tmp.write(old + (header + lines).encode())
-    os.replace(tmp.name, path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # open(): the umask's permissions
+    with open(tmp, "wb") as handle:
+        handle.write(old + (header + lines).encode())
+    os.replace(tmp, path)
     return entry
 
 
