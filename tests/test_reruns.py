@@ -108,6 +108,28 @@ def assert_jobs(jobs: dict[str, str], expected: set[str]) -> None:
     )
 
 
+def assert_plan_after_data_change(workdir: Path, changed: str, other: str, rules: set[str]
+                                  ) -> None:
+    """The jobs planned after the data of the condition ``changed`` changed (beside the
+    condition ``other``) are :func:`expected_after_data_change`.
+
+    The changed condition's ingest checkpoint runs first: until it has, Snakemake cannot plan
+    the jobs after it (which conditions are valid), and the dry run lists only what it knows,
+    which must already leave out the other condition.
+    """
+    first = dry_run(workdir)
+    assert job("ingest_condition", changed) in first, first
+    assert not any(f"condition={other}]" in name for name in first), first
+    assert run_targets(workdir, f"results/{changed}/ingest.json") == {
+        job("ingest_condition", changed)
+    }
+    assert_jobs(
+        dry_run(workdir),
+        expected_after_data_change({changed}, {changed, other}, rules)
+        - {job("ingest_condition", changed)},
+    )
+
+
 def add_condition(workdir: Path, name: str = NEW_CONDITION, raw: str = "data/raw") -> None:
     folder = workdir / raw / name
     folder.parent.mkdir(parents=True, exist_ok=True)
@@ -160,22 +182,7 @@ def test_new_condition_runs_its_jobs_the_joint_identification_and_the_report(
 ):
     workdir = copy_workdir(e2e_run.workdir, tmp_path / "run")
     add_condition(workdir)
-    # Before the new condition's ingest checkpoint has run, the jobs after it are not known
-    # yet; what is known already excludes the old condition's ingest.
-    first = dry_run(workdir)
-    assert job("ingest_condition", NEW_CONDITION) in first
-    assert not any(f"condition={SMALL_CONDITION}]" in name for name in first), first
-    assert run_targets(workdir, f"results/{NEW_CONDITION}/ingest.json") == {
-        job("ingest_condition", NEW_CONDITION)
-    }
-    # With the checkpoint done the plan is complete.
-    assert_jobs(
-        dry_run(workdir),
-        expected_after_data_change(
-            {NEW_CONDITION}, {SMALL_CONDITION, NEW_CONDITION}, workflow_rules
-        )
-        - {job("ingest_condition", NEW_CONDITION)},
-    )
+    assert_plan_after_data_change(workdir, NEW_CONDITION, SMALL_CONDITION, workflow_rules)
 
 
 # -- (c) an edited run file -----------------------------------------------------------------------
@@ -199,24 +206,10 @@ def test_edited_run_file_reruns_only_what_depends_on_it(e2e_run, workflow_rules,
     lines = gzip.decompress(run_file.read_bytes()).decode().splitlines(keepends=True)
     run_file.write_bytes(gzip.compress("".join(lines[:-1]).encode(), mtime=0))
 
-    # The edited condition's ingest checkpoint reruns (the jobs after it are planned once it
-    # has run, as in the test above) ...
-    first = dry_run(workdir)
-    assert job("ingest_condition", SMALL_CONDITION) in first
-    assert not any(f"condition={NEW_CONDITION}]" in name for name in first), first
-    assert run_targets(workdir, f"results/{SMALL_CONDITION}/ingest.json") == {
-        job("ingest_condition", SMALL_CONDITION)
-    }
-    # ... then its other data job, the joint identification and what follows from it for both
+    # The edited condition's jobs, the joint identification and what follows from it for both
     # conditions (the new condition's identified-model jobs have not run yet anyway), the
     # report; not the other condition's data jobs, not the parameter sets' jobs.
-    assert_jobs(
-        dry_run(workdir),
-        expected_after_data_change(
-            {SMALL_CONDITION}, {SMALL_CONDITION, NEW_CONDITION}, workflow_rules
-        )
-        - {job("ingest_condition", SMALL_CONDITION)},
-    )
+    assert_plan_after_data_change(workdir, SMALL_CONDITION, NEW_CONDITION, workflow_rules)
 
 
 # -- (e) another data folder from the command line ------------------------------------------------
