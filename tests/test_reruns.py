@@ -17,6 +17,7 @@ A new rule must be put in one of the classes (``test_every_rule_is_classified``)
 
 from __future__ import annotations
 
+import csv
 import gzip
 import json
 import shutil
@@ -34,6 +35,8 @@ from conftest import (
     shipped_config,
     snakemake,
 )
+
+from stickslip.report import without_run_dependent
 
 #: The condition added to the run (another shipped one).
 NEW_CONDITION = "F12.2N_25-30C"
@@ -238,12 +241,18 @@ def test_config_raw_that_does_not_exist_stops_with_the_folder(tmp_path):
 
 
 # -- (d) identical inputs, identical results ------------------------------------------------------
-#: Wall-clock times stored in results (the provenance of a computation, not a result of it):
-#: file name -> key paths. Every other byte of every result file must agree between two runs.
+#: Wall-clock times stored in results (when a computation ran or how long it took: provenance,
+#: not a result): file name -> JSON key paths, or CSV columns. Every other byte of every result
+#: file must agree between two runs.
 WALL_CLOCK_KEYS = {"points.json": [("statistics", "seconds")]}
+WALL_CLOCK_COLUMNS = {"summary_history.csv": ["recorded_at"]}
 
 
 def _without_wall_clock(path: Path) -> object:
+    if path.name in WALL_CLOCK_COLUMNS:
+        rows = list(csv.reader(path.read_text().splitlines()))
+        drop = [rows[0].index(column) for column in WALL_CLOCK_COLUMNS[path.name]]
+        return [[v for i, v in enumerate(row) if i not in drop] for row in rows]
     data = json.loads(path.read_text())
     for keys in WALL_CLOCK_KEYS.get(path.name, []):
         node = data
@@ -280,26 +289,49 @@ def test_identical_inputs_give_identical_results(e2e_run, second_run):
     unexplained = [
         name
         for name in differ
-        if Path(name).name not in WALL_CLOCK_KEYS
+        if Path(name).name not in WALL_CLOCK_KEYS | WALL_CLOCK_COLUMNS
         or _without_wall_clock(first / name) != _without_wall_clock(second / name)
     ]
     assert not unexplained, f"results differ between two runs on the same inputs: {unexplained}"
 
 
+def _comparable(path: Path) -> object:
+    """A report file without its run-dependent blocks (stickslip.report.run_dependent: the
+    measured times); a section (JSON) with that done to each of its HTML strings."""
+
+    def strip(node):
+        if isinstance(node, str):
+            return without_run_dependent(node)
+        if isinstance(node, list):
+            return [strip(item) for item in node]
+        if isinstance(node, dict):
+            return {key: strip(value) for key, value in node.items()}
+        return node
+
+    text = path.read_text(encoding="utf-8")
+    return strip(json.loads(text)) if path.suffix == ".json" else without_run_dependent(text)
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(
-    reason="the report is not yet deterministic: its header holds the time it was generated and "
-    "the continuation section a column of measured times (issue 8, report content)",
+    reason="the continuation section's table of points A-E has a column of measured times "
+    "('time [s]', stickslip.continuation), not marked run_dependent: remove this marker when it is",
     strict=False,
 )
 def test_identical_inputs_give_an_identical_report(e2e_run, second_run):
-    for name in ("reports/report.html", *sorted(
+    """The report and its sections, but for the blocks marked run-dependent."""
+    names = ["reports/report.html"] + sorted(
         str(p.relative_to(e2e_run.workdir))
-        for p in (e2e_run.workdir / "results" / "report").rglob("*") if p.is_file()
-    )):
-        first = (e2e_run.workdir / name).read_bytes()
-        second = (second_run.workdir / name).read_bytes()
-        assert first == second, name
+        for p in (e2e_run.workdir / "results" / "report").rglob("*")
+        if p.is_file()
+    )
+    assert any(name.endswith("sections/provenance.json") for name in names), names
+    differ = [
+        name
+        for name in names
+        if _comparable(e2e_run.workdir / name) != _comparable(second_run.workdir / name)
+    ]
+    assert not differ, f"report files that differ between two runs on the same inputs: {differ}"
 
 
 # -- progress in the logs -------------------------------------------------------------------------
