@@ -19,6 +19,7 @@ include: "workflow/rules/thresholds.smk"
 include: "workflow/rules/identify.smk"
 include: "workflow/rules/experiment.smk"
 include: "workflow/rules/continuation.smk"
+include: "workflow/rules/discrepancy.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -31,6 +31,15 @@ identification:
   max_segments_per_run: 6  # output-error segments (slip phases) per run
   bootstrap: 400           # block-bootstrap replicates for the standard errors
 
+# What the model gets wrong (stickslip.discrepancy): candidate causes tested by cross-validation
+# across runs; see config/README.md.
+discrepancy:
+  folds: 6                  # cross-validation folds over runs
+  alpha: 0.001              # significance level of each held-out test (Wilcoxon, one-sided)
+  min_gain: 0.01            # [-] smallest median relative held-out gain that counts
+  max_causes: 2             # most causes named per condition
+  sweep_step: 0.1           # [V] voltage step of the extended model's diagram (simulated sweeps)
+
 # The HTML report (reports/report.html).
 report:
   title: "Friction-induced limit cycling in a drill-string set-up"

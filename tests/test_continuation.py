@@ -403,4 +403,3 @@ def test_stribeck_curve_with_negative_damping_from_zero_fig_8a():
     stick = d.table[d.table.orbit == "stick-slip"]
     assert stick.stable.all() and stick.u_c.min() < pts["A"]["u_c"] + 1e-3
     assert stick.period.max() > 100.0
-    assert pts["statistics"]["seconds"] < 30.0

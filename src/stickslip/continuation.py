@@ -106,7 +106,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from scipy.optimize import brentq
 
-from .model import Parameters
+from .model import FrictionLaw, Parameters
 from .plotting import COLORS, new_figure, style
 from .plotting import label as axis_label
 from .report import Section, details, figure_html, html_table, paragraph
@@ -1368,12 +1368,13 @@ def bifurcation_diagram(params: Parameters, settings: ContinuationSettings | Non
     }
     points["parameters"] = params.to_dict()
     points["settings"] = s.to_dict()
-    points["statistics"] = {"seconds": time.perf_counter() - started,
-                            "map_evaluations": cont.maps.evaluations,
+    # The cost in map evaluations, not seconds: identical inputs give identical results (the
+    # time is in the log and the rule's benchmark file).
+    points["statistics"] = {"map_evaluations": cont.maps.evaluations,
                             "orbits": int((table.kind == KIND_PERIODIC).sum())}
     points["notes"] = notes
     log.info("%s: %d rows, %d branches, %.2f s, %d map evaluations", params.name, len(table),
-             table.branch.nunique(), points["statistics"]["seconds"], cont.maps.evaluations)
+             table.branch.nunique(), time.perf_counter() - started, cont.maps.evaluations)
     return Diagram(params=params, settings=s, table=table, points=points)
 
 
@@ -1655,34 +1656,36 @@ def _peak(t: FloatArray, x: FloatArray, i: int) -> float:
 def steady_state(params: Parameters, u_c: float, initial: State | None = None, *,
                  method: str = "dop853", rtol: float = 1e-10, atol: float = 1e-13,
                  tol: float = 1e-6, t_chunk: float = 60.0, t_max: float = 3000.0,
-                 sample_dt: float = 1e-3) -> SteadyState:
+                 sample_dt: float = 1e-3, lower: FrictionLaw | None = None) -> SteadyState:
     """Simulate at ``u_c`` (from ``initial``, default rest) in chunks of at least ``t_chunk``
     seconds, each from the last state, until the steady state is reached: a cycle whose last
     two periods and maxima of ``omega_l`` agree to ``tol`` (relative), or a constant velocity
     (spread of ``omega_l`` below ``tol * max(1, |omega_l|)`` over the chunk's second half).
     ``method`` is passed to :func:`stickslip.simulate.simulate` (``"solve_ivp"`` for the
     benchmark's baseline); extrema come from samples every ``sample_dt`` seconds refined by
-    parabolas."""
+    parabolas. ``lower`` replaces the parameter set's lower-disc law (one with internal states
+    too: they are carried from chunk to chunk)."""
     state = initial or State()
     total = 0.0
     chunk = t_chunk
     last_t_cycle = math.nan
     while total < t_max:
         t = np.arange(0.0, chunk + 0.5 * sample_dt, sample_dt)
-        res = simulate(params, u_c, t, initial=state, rtol=rtol, atol=atol, method=method)
+        res = simulate(params, u_c, t, initial=state, rtol=rtol, atol=atol, method=method,
+                       lower=lower)
         total += chunk
         state = res.final_state
         state = State(alpha=state.alpha, omega_u=state.omega_u, omega_l=state.omega_l,
-                      mode_u=state.mode_u, mode_l=state.mode_l)
+                      mode_u=state.mode_u, mode_l=state.mode_l, z_l=state.z_l)
         wl = res.omega_l
         sw = res.switches
-        lower = sw[sw.disc == "lower"]
-        breaks = lower[(lower.from_mode == 0) & (lower.to_mode == 1)].t.to_numpy()
+        lower_sw = sw[sw.disc == "lower"]
+        breaks = lower_sw[(lower_sw.from_mode == 0) & (lower_sw.to_mode == 1)].t.to_numpy()
         half = t >= 0.5 * chunk
         if len(breaks) in (1, 2):  # stick-slip with a period too long for the chunk
             chunk = max(chunk, 4.0 * float(breaks[-1] - (breaks[0] if len(breaks) == 2 else 0)))
             continue
-        if not len(lower) and (res.mode_l[half] == 0).all():
+        if not len(lower_sw) and (res.mode_l[half] == 0).all():
             # The equilibrium set once the upper disc has stopped (or creeps to a stop).
             wu = res.omega_u[half]
             if np.max(np.abs(wu)) <= tol or (res.mode_u[half] == 0).all():
@@ -1697,14 +1700,14 @@ def steady_state(params: Parameters, u_c: float, initial: State | None = None, *
                     and abs(maxima[-1] - maxima[-2]) <= tol * abs(maxima[-1])):
                 cycle = (t >= breaks[-2]) & (t < breaks[-1])
                 w_b = float(np.interp(breaks[-1], t, res.omega_u))
-                at_break = State(alpha=(params.c_theta * w_b
-                                        - params.lower_friction.static_limits()[1])
+                law = lower or params.lower_friction
+                at_break = State(alpha=(params.c_theta * w_b - law.static_limits()[1])
                                  / params.k_theta, omega_u=w_b, omega_l=0.0)
                 return SteadyState(u_c, "stick_slip", float(wl[cycle].mean()), maxima[-1], 0.0,
                                    float(periods[-1]), total, state, at_break)
             chunk = max(t_chunk, 6.0 * float(periods[-1]))
             continue
-        if len(breaks) < 2 and not len(lower) and (res.mode_l[half] != 0).all():
+        if len(breaks) < 2 and not len(lower_sw) and (res.mode_l[half] != 0).all():
             spread = float(np.ptp(wl[half]))
             if spread <= tol * max(1.0, abs(float(wl[-1]))):
                 mean = float(wl[half].mean())
@@ -1881,7 +1884,7 @@ def branches_table(table: pd.DataFrame, points: Mapping[str, Any]) -> pd.DataFra
 def summary_table(diagrams: Mapping[str, tuple[pd.DataFrame, Mapping[str, Any]]]
                   ) -> pd.DataFrame:
     """One row per set: the voltages of A-E, the check of B and C against the criterion
-    (10)-(11) of :mod:`stickslip.thresholds`, u_g2, cost."""
+    (10)-(11) of :mod:`stickslip.thresholds`, u_g2, cost (map evaluations)."""
     rows = []
     for name, (_, pts) in diagrams.items():
         checks = pts.get("checks", {})
@@ -1894,7 +1897,7 @@ def summary_table(diagrams: Mapping[str, tuple[pd.DataFrame, Mapping[str, Any]]]
         row["u_g2 [V]"] = checks.get("u_g2")
         stats = pts.get("statistics", {})
         row["orbits"] = stats.get("orbits")
-        row["time [s]"] = stats.get("seconds")
+        row["map evaluations"] = stats.get("map_evaluations")
         rows.append(row)
     return pd.DataFrame(rows)
 

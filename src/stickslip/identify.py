@@ -289,43 +289,69 @@ def _phi(n: int, dt: float):
     return phi, d1, d2, w
 
 
+def window_length(r: Prepared, window_s: float) -> int:
+    """Samples per weak-form window of ``window_s`` seconds (odd, at least 9)."""
+    return max(9, int(round(window_s / float(np.median(np.diff(r.t))))) | 1)
+
+
+def window_spans(r: Prepared, disc: str, m: int, stride: int | None = None):
+    """``(phase, a, direction)`` of every weak-form window ``[a, a + m)`` of a run: inside the
+    slip phases of ``disc`` (numbered ``phase`` from 0), clear of their ends, without a
+    velocity reversal; ``stride`` samples apart (default ``m // 2``)."""
+    rest = r.rest_u if disc == "upper" else r.rest_l
+    omega = r.omega_u if disc == "upper" else r.omega_l
+    for phase, (i0, i1) in enumerate(_intervals(~rest)):
+        # Keep clear of the stick boundaries, where the velocity estimate is poorest.
+        for a in range(i0 + 2, i1 - 2 - m + 1, stride or m // 2):
+            om = omega[a:a + m]
+            direction = np.sign(np.sum(om))
+            if direction == 0 or np.any(np.sign(om) == -direction) and np.abs(om).min() > 0:
+                continue  # a reversal inside the window: skip
+            yield phase, a, float(direction)
+
+
+def zoh_weights(phi: FloatArray, dt: float) -> FloatArray:
+    """Quadrature weights of ``int u phi dt`` for a voltage held over each sample interval
+    (a DAC): ``u_k int_{t_k}^{t_k+1} phi``. Trapezoidal weights would read a voltage step as a
+    ramp over one interval, a systematic error at every step."""
+    w = np.zeros_like(phi)
+    w[:-1] = 0.5 * dt * (phi[:-1] + phi[1:])
+    return w
+
+
 def _windows(runs: Sequence[Prepared], disc: str, cond_index: Mapping[str, int],
              settings: IdentificationSettings, segment_offset: int = 0) -> _Windows:
     cols: dict[str, list] = {k: [] for k in _WINDOW_COLUMNS}
     seg = segment_offset
     for r in runs:
         dt = float(np.median(np.diff(r.t)))
-        m = max(9, int(round(settings.window_s / dt)) | 1)
+        m = window_length(r, settings.window_s)
         theta = r.theta_u if disc == "upper" else r.theta_l
-        rest = r.rest_u if disc == "upper" else r.rest_l
         omega = r.omega_u if disc == "upper" else r.omega_l
         phi, d1, d2, w = _phi(m, dt)
+        w_u = zoh_weights(phi, dt)
         alpha = r.alpha
-        for i0, i1 in _intervals(~rest):
-            seg += 1
-            # Keep clear of the stick boundaries, where the velocity estimate is poorest.
-            i0, i1 = i0 + 2, i1 - 2
-            for a in range(i0, i1 - m + 1, m // 2):
-                sl = slice(a, a + m)
-                om = omega[sl]
-                direction = np.sign(np.sum(om))
-                if direction == 0 or np.any(np.sign(om) == -direction) and np.abs(om).min() > 0:
-                    continue  # a reversal inside the window: skip
-                cols["condition"].append(cond_index[r.condition])
-                cols["segment"].append(seg)
-                cols["direction"].append(direction)
-                cols["I0"].append(np.sum(w * phi))
-                # Centred angles: the discrete sums of phi', phi'' are not exactly 0, and the
-                # angles grow to hundreds of radians.
-                th = theta[sl] - theta[a + m // 2]
-                cols["I2"].append(np.sum(w * th * d2))
-                cols["I1"].append(np.sum(w * th * d1))
-                cols["Ialpha"].append(np.sum(w * alpha[sl] * phi))
-                cols["Iu"].append(np.sum(w * r.u[sl] * phi))
-                cols["omega"].append(om.copy())
-                cols["weights"].append(w * phi)
-                cols["t_mid"].append(r.t[a + m // 2])
-                cols["run"].append(r.run)
+        last = -1
+        for phase, a, direction in window_spans(r, disc, m):
+            if phase != last:
+                seg, last = seg + 1, phase
+            sl = slice(a, a + m)
+            om = omega[sl]
+            cols["condition"].append(cond_index[r.condition])
+            cols["segment"].append(seg)
+            cols["direction"].append(direction)
+            cols["I0"].append(np.sum(w * phi))
+            # Centred angles: the discrete sums of phi', phi'' are not exactly 0, and the
+            # angles grow to hundreds of radians.
+            th = theta[sl] - theta[a + m // 2]
+            cols["I2"].append(np.sum(w * th * d2))
+            cols["I1"].append(np.sum(w * th * d1))
+            cols["Ialpha"].append(np.sum(w * alpha[sl] * phi))
+            cols["Iu"].append(np.sum(w_u * r.u[sl]))
+            cols["omega"].append(om.copy())
+            cols["weights"].append(w * phi)
+            cols["t_mid"].append(r.t[a + m // 2])
+            cols["run"].append(r.run)
     return _Windows.from_columns(cols)
 
 

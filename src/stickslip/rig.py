@@ -33,6 +33,9 @@ It is the model of :mod:`stickslip.simulate` plus what a real laboratory adds:
                            [1/K], over a run and across runs
     ``string_damping``     a viscous torque ``strength (omega_l - omega_u)`` in the string, on
                            both discs [N m s/rad]
+    ``motor_lag``          the motor torque follows the voltage with a first-order lag of time
+                           constant ``strength`` [s] (armature inductance, amplifier bandwidth):
+                           an effect outside the candidates of :mod:`stickslip.discrepancy`
     The equations are those of :class:`stickslip.model.ExtendedStribeck`.
 
 Everything is deterministic given the seed: each condition draws from its own generator,
@@ -48,6 +51,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -58,6 +62,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import yaml
+from scipy.signal import lfilter
 
 from .logs import ConditionInfo, Run, write_condition
 from .model import NOMINAL, ExtendedStribeck, Parameters, parameter_set
@@ -73,6 +78,8 @@ EFFECTS: dict[str, tuple[str, str]] = {
     "dwell_stiction": ("relative growth of the static friction while sticking", "-"),
     "thermal_drift": ("viscosity drop per kelvin of oil warming", "1/K"),
     "string_damping": ("viscous damping in the string", "N m s/rad"),
+    # Not a candidate of stickslip.discrepancy: data with it must not get a wrong name.
+    "motor_lag": ("time constant of the motor torque's response to the voltage", "s"),
 }
 
 
@@ -217,6 +224,8 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
         commanded = VoltageSchedule.steps(item["times"], item["values"])(t)
         commanded = np.clip(np.round(commanded / q_u) * q_u, lo, hi)  # DAC, amplifier limits
         applied = commanded + sensing.u_noise_V * rng.standard_normal(n)
+        if spec.effect.name == "motor_lag":
+            applied = _first_order_lag(applied, dt, spec.effect.strength)
         schedule = VoltageSchedule.steps(t, applied)
         res = simulate(params, schedule, t, lower=lower, initial=State(z_l=z_l))
         if not res.success:
@@ -233,6 +242,15 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
         out.append(RecordedRun(run, applied, tuple(res.final_state.z_l)))
         clock += timedelta(seconds=item["duration"] + protocol.pause_s)
     return out
+
+
+def _first_order_lag(u: FloatArray, dt: float, tau: float) -> FloatArray:
+    """``tau dy/dt = u - y`` for ``u`` held over each sample interval, from ``y = 0`` (the motor
+    was off during the pause); exact at the samples."""
+    if tau <= 0.0:
+        return u
+    e = math.exp(-dt / tau)
+    return lfilter([0.0, 1.0 - e], [1.0, -e], u)
 
 
 def _between_runs(law: ExtendedStribeck, z: Sequence[float], pause: float) -> tuple[float, ...]:

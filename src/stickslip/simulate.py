@@ -329,7 +329,9 @@ def _locate(disc, mode, y_old, F, u, kinds, fparams, z_off, nz, mech, ytmp):
     for _ in range(200):
         if b - a <= 4e-16:
             break
-        x = (a * gb - b * ga) / (gb - ga)
+        den = gb - ga
+        # A flat switch function over the bracket (den = 0) falls back to bisection.
+        x = (a * gb - b * ga) / den if den != 0.0 else 0.5 * (a + b)
         if not (a < x < b):
             x = 0.5 * (a + b)
         _dense_eval(y_old, F, x, ytmp)
@@ -380,7 +382,9 @@ def _locate_probe(kind, idx, sign, a, b, ga, gb, y_old, F, u, mode_u, mode_l, ki
     for _ in range(200):
         if b - a <= 4e-16:
             break
-        x = (a * gb - b * ga) / (gb - ga)
+        den = gb - ga
+        # A flat switch function over the bracket (den = 0) falls back to bisection.
+        x = (a * gb - b * ga) / den if den != 0.0 else 0.5 * (a + b)
         if not (a < x < b):
             x = 0.5 * (a + b)
         gx = _probe(kind, idx, sign, x, y_old, F, u, mode_u, mode_l, kinds, fparams, z_off, nz,

@@ -141,6 +141,32 @@ properties:
                           description: "relative standard error above which a parameter is flagged"}
       seed: {type: integer, default: 0, description: "seed of the bootstrap"}
 
+  discrepancy:
+    description: options of the diagnosis (stickslip.discrepancy.DiscrepancySettings)
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      window_s: {type: number, exclusiveMinimum: 0, default: 0.4,
+                 description: "width of the weak-form test functions [s]"}
+      stick_min_s: {type: number, exclusiveMinimum: 0, default: 0.1,
+                    description: "shortest rest recognised as a stick phase [s]"}
+      velocity_window_s: {type: number, exclusiveMinimum: 0, default: 0.2,
+                          description: "Savitzky-Golay window for velocities [s]"}
+      stride: {type: number, exclusiveMinimum: 0, default: 0.5,
+               description: "window spacing as a fraction of window_s"}
+      folds: {type: integer, minimum: 2, default: 6, description: "cross-validation folds over runs"}
+      alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.5, default: 0.001,
+              description: "significance level of each held-out test"}
+      min_gain: {type: number, minimum: 0, default: 0.01,
+                 description: "smallest median relative held-out gain that counts"}
+      max_causes: {type: integer, minimum: 1, default: 2, description: "most causes named"}
+      generic: {type: boolean, default: true, description: "test for unexplained structure"}
+      simulate: {type: boolean, default: true,
+                 description: "simulate before/after and the extended diagram"}
+      sweep_step: {type: number, exclusiveMinimum: 0, default: 0.1,
+                   description: "voltage step of the extended model's diagram [V]"}
+
   amplifier:
     type: object
     additionalProperties: false

@@ -1,0 +1,72 @@
+# Discrepancy stage ([discrepancy]): what the identified model gets wrong, per condition; the
+# named cause's extension and its gain (stickslip.discrepancy).
+
+REPORT_SECTIONS.append("discrepancy")
+
+
+rule diagnose_discrepancy:
+    input:
+        record="results/{condition}/ingest.json",
+        files=condition_files,
+        model="results/{condition}/params.json",
+        experiment="results/{condition}/experiment.csv",
+        experiment_summary="results/{condition}/experiment_summary.json",
+        points="results/{condition}/points.json",
+        continuation="results/{condition}/continuation.csv",
+        sources=package_sources("discrepancy"),
+    output:
+        document="results/{condition}/discrepancy.json",
+        extended="results/{condition}/extended/continuation.csv",
+        evidence=report(
+            "results/{condition}/figures/discrepancy_evidence.png",
+            category="Discrepancy",
+            subcategory="{condition}",
+            labels={"condition": "{condition}", "figure": "evidence"},
+        ),
+        diagram=report(
+            "results/{condition}/figures/discrepancy_diagram.png",
+            category="Discrepancy",
+            subcategory="{condition}",
+            labels={"condition": "{condition}", "figure": "before and after"},
+        ),
+        timeseries=report(
+            "results/{condition}/figures/discrepancy_timeseries.png",
+            category="Discrepancy",
+            subcategory="{condition}",
+            labels={"condition": "{condition}", "figure": "time series"},
+        ),
+    log:
+        "logs/{condition}/diagnose_discrepancy.log",
+    benchmark:
+        "benchmarks/out/diagnose_discrepancy/{condition}.tsv"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    params:
+        folder=condition_folder,
+        loader=loader_settings(),
+        settings=config["discrepancy"],
+    script:
+        "../scripts/diagnose_discrepancy.py"
+
+
+rule build_discrepancy_section:
+    input:
+        documents=valid_condition_outputs("results/{condition}/discrepancy.json"),
+        evidence=valid_condition_outputs("results/{condition}/figures/discrepancy_evidence.png"),
+        diagrams=valid_condition_outputs("results/{condition}/figures/discrepancy_diagram.png"),
+        timeseries=valid_condition_outputs(
+            "results/{condition}/figures/discrepancy_timeseries.png"
+        ),
+        sources=package_sources("discrepancy", "report"),
+    output:
+        section="results/report/sections/discrepancy.json",
+    log:
+        "logs/report/build_discrepancy_section.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/build_discrepancy_section.py"

@@ -1,0 +1,24 @@
+# `snakemake` is defined by Snakemake's script preamble.
+# ruff: noqa: F821
+"""What the identified model of one condition gets wrong -> discrepancy.json, the extended
+model's diagram and the figures."""
+
+import json
+import logging
+from pathlib import Path
+
+from stickslip.continuation import load_diagram
+from stickslip.discrepancy import run_condition
+from stickslip.workflow import setup_logging
+
+setup_logging(snakemake.log[0])
+
+inp, out = snakemake.input, snakemake.output
+table, points = load_diagram(Path(inp.continuation).parent)
+result = run_condition(
+    snakemake.params.folder, snakemake.params.loader, inp.model, inp.experiment,
+    json.loads(Path(inp.experiment_summary).read_text()), table, points,
+    snakemake.params.settings, out.document, out.extended, out.evidence, out.diagram,
+    out.timeseries,
+)
+logging.info("verdict %s: %s", result.document["verdict"], result.document["summary"])
