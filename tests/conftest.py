@@ -134,6 +134,9 @@ def e2e_config() -> dict:
     config["report"] = {**config.get("report", {}), "title": "End-to-end test",
                         "friction_omega_max": 3.0}
     config["continuation"]["friction_variants"] = {}
+    # The before/after simulations are covered by tests/test_discrepancy.py; here the rule,
+    # its figures and the report section run without them (saves ~2 min).
+    config["discrepancy"] = {**config.get("discrepancy", {}), "simulate": False}
     return config
 
 
