@@ -768,13 +768,15 @@ def _c_in_block(fitter: Fitter, fit: Fit, block: str) -> tuple[float, float]:
 
 
 def _held_out_test(base_held: FloatArray, held: FloatArray) -> tuple[float, float]:
-    """Median relative gain over test units and the one-sided Wilcoxon p of the units'
-    relative gains. Relative, so that a run no model predicts from the others (the only run
-    in one direction, say) counts unit for unit and does not swamp the rest."""
-    ok = base_held > 0
-    rel = (base_held[ok] - held[ok]) / base_held[ok]
-    gain = float(np.median(rel)) if rel.size else 0.0
-    nz = rel[rel != 0]
+    """Median relative gain over test units, ``(base - new) / base``, and the one-sided
+    Wilcoxon p of the symmetric gains ``(base - new) / (base + new)`` in [-1, 1]: relative, so
+    that a run no model predicts from the others (the only run in one direction, say) does not
+    swamp the rest, and bounded both ways, so that one unit made much worse counts as one."""
+    ok = (base_held + held) > 0
+    gain = float(np.median((base_held[ok] - held[ok]) / np.maximum(base_held[ok], 1e-300))
+                 ) if ok.any() else 0.0
+    sym = (base_held[ok] - held[ok]) / (base_held[ok] + held[ok])
+    nz = sym[sym != 0]
     p = float(wilcoxon(nz, alternative="greater").pvalue) if nz.size >= 6 else 1.0
     return gain, p
 
