@@ -241,25 +241,15 @@ def test_config_raw_that_does_not_exist_stops_with_the_folder(tmp_path):
 
 
 # -- (d) identical inputs, identical results ------------------------------------------------------
-#: Wall-clock times stored in results (when a computation ran or how long it took: provenance,
-#: not a result): file name -> JSON key paths, or CSV columns. Every other byte of every result
-#: file must agree between two runs.
-WALL_CLOCK_KEYS = {"points.json": [("statistics", "seconds")]}
+#: Wall-clock times stored in results (when a computation ran: provenance, not a result):
+#: file name -> CSV columns. Every other byte of every result file must agree between two runs.
 WALL_CLOCK_COLUMNS = {"summary_history.csv": ["recorded_at"]}
 
 
-def _without_wall_clock(path: Path) -> object:
-    if path.name in WALL_CLOCK_COLUMNS:
-        rows = list(csv.reader(path.read_text().splitlines()))
-        drop = [rows[0].index(column) for column in WALL_CLOCK_COLUMNS[path.name]]
-        return [[v for i, v in enumerate(row) if i not in drop] for row in rows]
-    data = json.loads(path.read_text())
-    for keys in WALL_CLOCK_KEYS.get(path.name, []):
-        node = data
-        for key in keys[:-1]:
-            node = node[key]
-        assert isinstance(node.pop(keys[-1]), float), (path, keys)
-    return data
+def _without_wall_clock(path: Path) -> list[list[str]]:
+    rows = list(csv.reader(path.read_text().splitlines()))
+    drop = [rows[0].index(column) for column in WALL_CLOCK_COLUMNS[path.name]]
+    return [[v for i, v in enumerate(row) if i not in drop] for row in rows]
 
 
 @pytest.fixture(scope="module")
@@ -289,7 +279,7 @@ def test_identical_inputs_give_identical_results(e2e_run, second_run):
     unexplained = [
         name
         for name in differ
-        if Path(name).name not in WALL_CLOCK_KEYS | WALL_CLOCK_COLUMNS
+        if Path(name).name not in WALL_CLOCK_COLUMNS
         or _without_wall_clock(first / name) != _without_wall_clock(second / name)
     ]
     assert not unexplained, f"results differ between two runs on the same inputs: {unexplained}"
@@ -313,11 +303,6 @@ def _comparable(path: Path) -> object:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="the continuation section's table of points A-E has a column of measured times "
-    "('time [s]', stickslip.continuation), not marked run_dependent: remove this marker when it is",
-    strict=False,
-)
 def test_identical_inputs_give_an_identical_report(e2e_run, second_run):
     """The report and its sections, but for the blocks marked run-dependent."""
     names = ["reports/report.html"] + sorted(
