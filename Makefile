@@ -45,6 +45,7 @@ bench: install
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_identify.py
 	$(BIN)/python benchmarks/bench_continuation.py
+	$(BIN)/python benchmarks/bench_discrepancy.py
 
 # Regenerate the shipped synthetic dataset (data/raw, data/truth) from its specification.
 data: install
