@@ -844,7 +844,10 @@ def diagnose(obs: Observations, start: Mapping[str, float],
         winners = [t for t in round_tests if t.significant]
         if not winners:
             break
-        best = max(winners, key=lambda t: t.gain)
+        # Gains are tested in the blocks a candidate acts in, but compared on all blocks: a
+        # look-alike may gain in one block as much as the true cause, not in all.
+        best = max(winners, key=lambda t: _held_out_test(base_held.sum(axis=1),
+                                                         t.held_out.sum(axis=1))[0])
         selected.append(best.candidate)
         base, base_fit, base_held = best.fit.model, best.fit, best.held_out
     residual = False

@@ -552,10 +552,10 @@ def _integrate_core(y0, modes0, kinds, fparams, z_off, nz, mech, u_times, u_valu
                     a3 += _E3[q] * K[q, i]
                 e5 += (a5 / sc) ** 2
                 e3 += (a3 / sc) ** 2
-            if e5 == 0.0 and e3 == 0.0:
-                err = 0.0
-            else:
-                err = h * e5 / np.sqrt((e5 + 0.01 * e3) * n_err)
+            den = (e5 + 0.01 * e3) * n_err
+            # den underflows to 0 when the error estimates are subnormal (states that barely
+            # move, scaled by a large one): the step is then exact to working precision.
+            err = h * e5 / np.sqrt(den) if den > 0.0 else 0.0
             if err < 1.0:
                 if err == 0.0:
                     factor = _MAX_FACTOR
