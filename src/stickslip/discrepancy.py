@@ -1397,12 +1397,13 @@ def plot_before_after(result: ConditionDiscrepancy, identified_table: pd.DataFra
         vib = ext[ext.kind.isin(["stick_slip", "slip"])]
         eq = ext[~ext.kind.isin(["stick_slip", "slip"])]
         mk = {"linestyle": "none", "color": COLORS["upper"], "ms": 3}
-        ax_d.plot(vib.u_c, vib.omega_max, marker=".", label="extended model: vibration", **mk)
+        handles = ax_d.plot(vib.u_c, vib.omega_max, marker=".",
+                            label="extended model: vibration (max, min)", **mk)
         ax_d.plot(vib.u_c, vib.omega_min, marker=".", **mk)
-        ax_d.plot(eq.u_c, eq.omega_eq, marker="_", label="extended model: constant velocity",
-                  **mk)
+        handles += ax_d.plot(eq.u_c, eq.omega_eq, marker="_",
+                             label="extended model: constant velocity", **mk)
         ax_p.plot(vib.u_c, vib.period, marker=".", **mk)
-        ax_d.legend(loc="upper left", fontsize="small")
+        ax_d.legend(handles=handles, loc="upper left", fontsize="x-small")
     return fig
 
 
