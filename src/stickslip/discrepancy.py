@@ -86,6 +86,7 @@ from scipy.signal import lfilter
 from scipy.stats import wilcoxon
 
 from . import experiment as _experiment
+from .continuation import _jsonable
 from .identify import (
     IdentificationSettings,
     Prepared,
@@ -1202,9 +1203,9 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
         before = diagram_errors(sim_before.table, sim_before.summary, experiment_table,
                                 experiment_summary, E_identified)
         simulated["before"] = sim_before
-        extended = simulation_model(fitter, d.extended, identified, steady)
-        u_top = float(max(experiment_table["u_c"].max(), 1.0)) + settings.sweep_step
         if d.causes:
+            extended = simulation_model(fitter, d.extended, identified, steady)
+            u_top = float(max(experiment_table["u_c"].max(), 1.0)) + settings.sweep_step
             sim_after = simulated_experiment(extended, condition)
             extended_table, meta = sweep_diagram(extended, u_top, settings.sweep_step)
             after = diagram_errors(sim_after.table, sim_after.summary, experiment_table,
@@ -1271,20 +1272,6 @@ def write_outputs(result: ConditionDiscrepancy, document: str, extended_table: s
         table = pd.DataFrame(columns=SWEEP_COLUMNS)
     Path(extended_table).parent.mkdir(parents=True, exist_ok=True)
     table.to_csv(extended_table, index=False, float_format="%.6g")
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return None if not math.isfinite(float(x)) else float(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
 
 
 # ---------------------------------------------------------------------------------------------
