@@ -51,6 +51,21 @@ def test_runs_follow_the_protocol_and_the_encoders_quantise():
     assert runs[1].started_at > runs[0].started_at
 
 
+def test_protocol_variants_of_other_labs():
+    """One start only, negative set-points spun up in their own direction, no clock column."""
+    import dataclasses
+
+    protocol = dataclasses.replace(SMALL, negative_staircase=False, steady_starts=("spun_up",),
+                                   steady_u_c=(-1.0, 2.0))
+    runs = [r.run for r in record_condition(ConditionSpec(INFO, NOMINAL, NO_EFFECT),
+                                            Sensing(log_started_at=False), protocol, 7)]
+    assert [r.run for r in runs] == ["id_staircase", "id_const_01", "ss_01_spun", "ss_02_spun"]
+    assert all(r.started_at is None for r in runs)
+    assert runs[2].u.min() == pytest.approx(-6.0, abs=Sensing().u_quantum)
+    with pytest.raises(ValueError, match="steady_starts"):
+        Protocol(steady_starts=("sometimes",))
+
+
 def test_deterministic_given_the_seed_and_different_across_seeds():
     a, b, c = _record(seed=3), _record(seed=3), _record(seed=4)
     assert all(np.array_equal(x.run.theta_l, y.run.theta_l) for x, y in zip(a, b, strict=True))

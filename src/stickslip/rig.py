@@ -93,6 +93,9 @@ class Sensing:
     u_range: tuple[float, float] = (-10.0, 10.0)
     dac_bits: int = 12
     u_noise_V: float = 0.005
+    # Whether the logger writes the clock time of each run (runs.csv, started_at): many labs'
+    # exports have none.
+    log_started_at: bool = True
 
     @property
     def u_quantum(self) -> float:
@@ -103,8 +106,9 @@ class Sensing:
 class Protocol:
     """The runs recorded per condition, in this order: identification, then steady state.
 
-    Voltages [V], durations [s]. Steady-state runs go through the ``u_c`` grid once from rest
-    and once spun up, interleaved (rest, spun_up, rest, ...) in increasing ``u_c``.
+    Voltages [V], durations [s]. Steady-state runs go through the ``u_c`` grid once per start
+    in ``steady_starts`` (default: from rest and spun up, interleaved rest, spun_up, rest, ...)
+    in increasing ``u_c``.
     """
 
     staircase_levels: tuple[float, ...] = (0.4, 0.8, 1.2, 1.6, 2.0, 2.5, 3.0, 3.5, 4.0)
@@ -120,6 +124,13 @@ class Protocol:
     spin_up_u: float = 6.0
     spin_up_s: float = 8.0
     pause_s: float = 120.0
+    steady_starts: tuple[str, ...] = ("rest", "spun_up")
+
+    def __post_init__(self) -> None:
+        unknown = set(self.steady_starts) - {"rest", "spun_up"}
+        if unknown or not self.steady_starts:
+            raise ValueError(f"protocol: steady_starts must be a non-empty subset of "
+                             f"('rest', 'spun_up'), got {self.steady_starts!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -196,13 +207,19 @@ def _schedule_plan(protocol: Protocol) -> list[dict[str, Any]]:
         plan.append({"run": f"id_const_{k:02d}", "purpose": "identification", "start": "rest",
                      "times": [0.0], "values": [u], "duration": protocol.constant_duration_s,
                      "u_c": None})
+    spin = abs(protocol.spin_up_u)
     for k, u_c in enumerate(protocol.steady_u_c, start=1):
-        plan.append({"run": f"ss_{k:02d}_rest", "purpose": "steady_state", "start": "rest",
-                     "times": [0.0], "values": [u_c], "duration": protocol.steady_duration_s,
-                     "u_c": u_c})
-        plan.append({"run": f"ss_{k:02d}_spun", "purpose": "steady_state", "start": "spun_up",
-                     "times": [0.0, protocol.spin_up_s], "values": [protocol.spin_up_u, u_c],
-                     "duration": protocol.spin_up_s + protocol.steady_duration_s, "u_c": u_c})
+        if "rest" in protocol.steady_starts:
+            plan.append({"run": f"ss_{k:02d}_rest", "purpose": "steady_state", "start": "rest",
+                         "times": [0.0], "values": [u_c],
+                         "duration": protocol.steady_duration_s, "u_c": u_c})
+        if "spun_up" in protocol.steady_starts:
+            # A negative u_c is spun up in its own direction.
+            plan.append({"run": f"ss_{k:02d}_spun", "purpose": "steady_state",
+                         "start": "spun_up", "times": [0.0, protocol.spin_up_s],
+                         "values": [math.copysign(spin, u_c) if u_c else spin, u_c],
+                         "duration": protocol.spin_up_s + protocol.steady_duration_s,
+                         "u_c": u_c})
     return plan
 
 
@@ -236,7 +253,8 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
             start=item["start"], t=t, u=commanded,
             theta_u=_encoder(res.theta_u, sensing.counts_per_rev_upper, phases[0]),
             theta_l=_encoder(res.theta_l, sensing.counts_per_rev_lower, phases[1]),
-            u_c=item["u_c"], started_at=clock.isoformat(timespec="seconds"),
+            u_c=item["u_c"],
+            started_at=clock.isoformat(timespec="seconds") if sensing.log_started_at else None,
         )
         z_l = _between_runs(lower, res.final_state.z_l, protocol.pause_s)
         out.append(RecordedRun(run, applied, tuple(res.final_state.z_l)))
