@@ -1,5 +1,6 @@
 """Identification on virtual-set-up data with known truth."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -115,14 +116,90 @@ def test_joint_identification_shares_the_upper_disc():
     assert result.values[0]["T_sl"] != result.values[1]["T_sl"]
 
 
-def test_a_parameter_the_data_cannot_determine_is_flagged():
-    # Without runs at negative voltage the upper disc's asymmetry is only seen as a sum.
+def test_a_parameter_the_data_cannot_determine_is_held_not_guessed():
+    # Without runs at negative voltage the upper disc only ever slips forwards: its backward
+    # levels enter no equation, so the asymmetries are held (symmetric), marked, and carry no
+    # standard error; the forward levels they leave are estimated.
     protocol = Protocol(**{**{k: getattr(SMALL, k) for k in SMALL.__slots__},
                            "negative_staircase": False})
     cond = _condition("forward_only", NOMINAL, seed=3, protocol=protocol)
     result = identify([cond], IdentificationSettings(bootstrap=100))
-    text = " ".join(result.warnings[0])
-    assert "dT_su" in text and ("poorly determined" in text or "correlated" in text)
+    doc = result.to_dict(0)
+    for name in ("dT_su", "db_u"):
+        entry = doc["parameters"][name]
+        assert entry["status"] == "undetermined"
+        assert entry["value"] == 0.0 and entry["standard_error"] is None
+        assert "negative direction" in entry["reason"] and "symmetric" in entry["held_at"]
+        assert name in doc["undetermined"]
+    assert doc["parameters"]["T_su"]["value"] == pytest.approx(NOMINAL.T_su + NOMINAL.dT_su,
+                                                               rel=0.02)
+    assert doc["parameters"]["b_u"]["value"] == pytest.approx(NOMINAL.b_u + NOMINAL.db_u,
+                                                              rel=0.02)
+    for name in ("J_u", "k_theta", "J_A", "T_sl", "T_cl", "b_l"):
+        assert doc["parameters"][name]["value"] == pytest.approx(getattr(NOMINAL, name),
+                                                                 rel=0.02), name
+    assert not any("dT_su" in w or "db_u" in w for w in doc["warnings"])
+    Parameters.from_dict(doc, name="forward_only")  # a valid model for the later stages
+
+
+def _replace_angles(cond, name, make):
+    """The condition under another name, every run's angles replaced by ``make(run, rng)``."""
+    rng = np.random.default_rng(0)
+    runs = []
+    for r in cond.runs:
+        theta_u, theta_l = make(r, rng)
+        runs.append(dataclasses.replace(r, theta_u=theta_u, theta_l=theta_l))
+    info = dataclasses.replace(cond.info, id=name)
+    return Condition(info, tuple(runs))
+
+
+def test_a_condition_that_cannot_support_the_fit_changes_nothing(nominal_condition):
+    q = 2 * np.pi / 2000
+    noise = _replace_angles(nominal_condition, "noise", lambda r, rng: (
+        q * rng.integers(-3, 4, r.t.size), q * rng.integers(-3, 4, r.t.size)))
+    frozen = _replace_angles(nominal_condition, "frozen", lambda r, rng: (
+        np.full(r.t.size, 0.25), np.full(r.t.size, 1.5)))
+    settings = IdentificationSettings(output_error=False, bootstrap=0)
+    alone = identify([nominal_condition], settings)
+    mixed = identify([noise, nominal_condition, frozen], settings)
+    assert mixed.status == {"noise": "failed", "nominal": "joint", "frozen": "failed"}
+    for c in (0, 2):
+        doc = mixed.to_dict(c)
+        assert doc["status"] == "failed" and "no motion" in doc["message"]
+        assert "parameters" not in doc
+    assert mixed.values[1] == alone.values[0]
+
+
+def test_a_condition_inconsistent_with_the_others_is_identified_alone():
+    # Three conditions of one set-up; the third's `known` motor constant is 10 % off (a
+    # changed amplifier gain), which scales every torque it sees.
+    other = NOMINAL.replace(T_sl=0.2, T_cl=0.04, omega_sl=0.9, delta_sl=1.9, b_l=0.016)
+    conds = [_condition("a", NOMINAL, seed=21), _condition("b", other, seed=22)]
+    wrong = _condition("c", NOMINAL, seed=23)
+    wrong = Condition(dataclasses.replace(wrong.info, known={"k_m": 1.1 * NOMINAL.k_m}),
+                      wrong.runs)
+    result = identify([*conds, wrong], IdentificationSettings(output_error=False,
+                                                               bootstrap=50))
+    assert result.status == {"a": "joint", "b": "joint", "c": "alone"}
+    assert "inconsistent" not in result.notes.get("a", "")
+    doc = result.to_dict(2)
+    assert doc["status"] == "identified" and "quarantined" in doc["estimated"]
+    assert "differs from the other conditions" in doc["quarantine_reason"]
+    # Alone, it is still identified, in its own (10 % too large) torque scale.
+    assert result.values[2]["J_u"] == pytest.approx(1.1 * NOMINAL.J_u, rel=0.02)
+    assert result.values[0]["J_u"] == pytest.approx(NOMINAL.J_u, rel=0.02)
+
+
+def test_without_a_stribeck_drop_its_shape_is_held():
+    flat = NOMINAL.replace(T_sl=0.06, T_cl=0.06, b_l=0.02)
+    result = identify([_condition("flat", flat, seed=4)],
+                      IdentificationSettings(output_error=False, bootstrap=50))
+    doc = result.to_dict(0)
+    for name in ("omega_sl", "delta_sl"):
+        assert doc["parameters"][name]["status"] == "undetermined"
+        assert "Stribeck" in doc["parameters"][name]["reason"]
+    assert doc["parameters"]["T_sl"]["value"] == pytest.approx(0.06, abs=0.005)
+    assert doc["parameters"]["T_cl"]["value"] == pytest.approx(0.06, abs=0.005)
 
 
 def test_a_scale_must_be_known():
@@ -131,5 +208,6 @@ def test_a_scale_must_be_known():
         constant_u=(), steady_u_c=(1.0,), steady_duration_s=5.0))
     blind = Condition(ConditionInfo(id="n", normal_force_N=20.5, temperature_C=(25.0, 30.0),
                                     lubricant="oil", known={"omega_sl": 1.4}), cond.runs)
-    with pytest.raises(ValueError, match="fixes no torque/inertia scale"):
-        identify([blind])
+    result = identify([blind])
+    assert result.status == {"n": "failed"}
+    assert "fixes no torque/inertia scale" in result.to_dict(0)["message"]

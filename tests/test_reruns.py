@@ -123,7 +123,7 @@ def assert_plan_after_data_change(workdir: Path, changed: str, other: str, rules
     first = dry_run(workdir)
     assert job("ingest_condition", changed) in first, first
     assert not any(f"condition={other}]" in name for name in first), first
-    assert run_targets(workdir, f"results/{changed}/ingest.json") == {
+    assert run_targets(workdir, f"results/conditions/{changed}/ingest.json") == {
         job("ingest_condition", changed)
     }
     assert_jobs(
@@ -200,7 +200,7 @@ def test_edited_run_file_reruns_only_what_depends_on_it(e2e_run, workflow_rules,
     assert dry_run(workdir) == {}
     # A second condition whose own data jobs are done: they must not rerun for the edit.
     add_condition(workdir)
-    assert run_targets(workdir, f"results/{NEW_CONDITION}/experiment.csv") == {
+    assert run_targets(workdir, f"results/conditions/{NEW_CONDITION}/experiment.csv") == {
         job(rule, NEW_CONDITION) for rule in DATA_RULES
     }
 
@@ -225,8 +225,8 @@ def test_config_raw_points_the_workflow_at_another_folder(e2e_run, tmp_path):
     assert job("ingest_condition", NEW_CONDITION) in jobs
     assert not any(SMALL_CONDITION in name for name in jobs), jobs
     # The data really come from there, and nothing was edited to get it.
-    run_targets(workdir, f"results/{NEW_CONDITION}/ingest.json", "--config", "raw=elsewhere/raw")
-    record = json.loads((workdir / "results" / NEW_CONDITION / "ingest.json").read_text())
+    run_targets(workdir, f"results/conditions/{NEW_CONDITION}/ingest.json", "--config", "raw=elsewhere/raw")
+    record = json.loads((workdir / "results" / "conditions" / NEW_CONDITION / "ingest.json").read_text())
     assert record["valid"] and record["folder"] == f"elsewhere/raw/{NEW_CONDITION}"
     assert (workdir / "config" / "config.yaml").read_bytes() == config_file
     # Without the override the workflow is back on data/raw, where nothing changed.

@@ -65,7 +65,7 @@ def three_conditions(**kw) -> dict[str, tr.ConditionResults]:
 
 
 def write_documents(root: Path, results: dict[str, tr.ConditionResults]) -> dict[str, list]:
-    """The fake documents as files results/<condition>/<stage>.json under ``root``."""
+    """The fake documents as files results/conditions/<condition>/<stage>.json under ``root``."""
     files: dict[str, list] = {k: [] for k in ("records", "params", "thresholds", "points",
                                               "experiments", "discrepancies")}
     for name, r in results.items():

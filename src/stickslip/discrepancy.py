@@ -1097,7 +1097,7 @@ def _sweep_row(branch: str, ss) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------
-# One condition, end to end: the document of results/<condition>/discrepancy.json
+# One condition, end to end: the document of results/conditions/<condition>/discrepancy.json
 # ---------------------------------------------------------------------------------------------
 @dataclass
 class ConditionDiscrepancy:

@@ -53,6 +53,7 @@ flagged.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Mapping, Sequence
@@ -66,6 +67,7 @@ from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
 from . import simulate as _sim
+from .identifiability import RANK_TOLERANCE, held_value, holdable, null_directions, resolve
 from .logs import Condition, Run
 from .model import NOMINAL, UNITS, Parameters
 
@@ -83,6 +85,13 @@ _LOWER_BOUNDS = {"J_u": 1e-6, "k_theta": 1e-6, "T_su": 0.0, "dT_su": -np.inf, "b
                  "db_u": -np.inf, "J_A": 1e-6, "T_sl": 0.0, "T_cl": 0.0, "omega_sl": 1e-3,
                  "delta_sl": 0.3, "b_l": 0.0}
 _UPPER_BOUNDS = {"delta_sl": 8.0}
+#: Smallest Stribeck drop, relative to T_sl, whose shape the fit estimates: a smaller one
+#: cannot produce the negative damping the Stribeck term stands for (a friction curve that
+#: flat is Coulomb plus viscous; the fitted "shape" would describe the encoder's bias).
+MIN_DROP = 0.01
+#: Largest standard error of log omega_sl or log delta_sl (a factor e) with which the
+#: equation-error fit still counts the Stribeck shape as determined.
+MAX_LOG_SE = 1.0
 #: Output-error residual RMS [encoder counts] above which the model is reported as not fitting
 #: (ten times the 0.29 counts of quantisation noise alone).
 MISFIT_COUNTS = 3.0
@@ -104,7 +113,9 @@ class IdentificationSettings:
     replicates; ``bootstrap_block_s`` [s]: length of the stage-1 bootstrap blocks (about a
     cycle: residuals within a block are correlated, across blocks nearly not);
     ``output_error``: run stage 2; ``rtol``: simulator tolerance in stage 2;
-    ``poorly_determined``: relative standard error above which a parameter is flagged.
+    ``poorly_determined``: relative standard error above which a parameter is flagged;
+    ``seed``: of the bootstrap; ``defaults``: values at which to hold parameters the data do not
+    determine, overriding :data:`stickslip.identifiability.DEFAULTS` (e.g. a known asymmetry).
     """
 
     shared: tuple[str, ...] = DEFAULT_SHARED
@@ -122,6 +133,7 @@ class IdentificationSettings:
     rtol: float = 1e-8
     poorly_determined: float = 0.1
     seed: int = 0
+    defaults: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         unknown = set(self.shared) - set(FIT_NAMES)
@@ -129,6 +141,11 @@ class IdentificationSettings:
             raise ValueError(f"identification.shared: unknown parameter(s) {sorted(unknown)}; "
                              f"choose from {list(FIT_NAMES)}")
         object.__setattr__(self, "shared", tuple(self.shared))
+        unknown = set(self.defaults) - set(FIT_NAMES)
+        if unknown:
+            raise ValueError(f"identification.defaults: unknown parameter(s) {sorted(unknown)}; "
+                             f"choose from {list(FIT_NAMES)}")
+        object.__setattr__(self, "defaults", {k: float(v) for k, v in self.defaults.items()})
         if self.equation_error not in ("weak_form", "derivatives"):
             raise ValueError("identification.equation_error must be 'weak_form' or "
                              f"'derivatives', got {self.equation_error!r}")
@@ -452,8 +469,24 @@ def _design(up: _Windows, lo: _Windows, lin: _Layout, known: list[dict[str, floa
 
 
 @dataclass(frozen=True, slots=True)
+class Undetermined:
+    """A parameter the data do not determine (:mod:`stickslip.identifiability`): held at
+    ``value`` (``held_at`` says where the value comes from), for ``reason``."""
+
+    value: float
+    held_at: str
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
 class EquationErrorFit:
-    """Result of stage 1 for all conditions."""
+    """Result of stage 1 for all conditions.
+
+    ``held``: per condition, the parameters the weak-form equations do not determine, held at
+    a documented value in this stage and the next; ``unresolved``: per condition, directions
+    the data do not determine that no holdable parameter removes (the condition cannot be
+    identified; empty for a usable fit).
+    """
 
     values: list[dict[str, float]]  # per condition, every FIT_NAME
     standard_errors: list[dict[str, float]]
@@ -462,20 +495,59 @@ class EquationErrorFit:
     n_windows_upper: int
     n_windows_lower: int
     friction_samples: pd.DataFrame
+    held: list[dict[str, Undetermined]] = field(default_factory=list)
+    unresolved: list[list[str]] = field(default_factory=list)
+    r2_upper: list[float] = field(default_factory=list)
+
+
+def _label_text(conditions: Sequence[str]):
+    def text(label) -> str:
+        name, which = label
+        return name if which == "shared" or len(conditions) == 1 else (
+            f"{name}[{conditions[int(which)]}]")
+    return text
+
+
+def _asymmetry_reason(name: str, directions: FloatArray, shared: bool) -> str | None:
+    """Why an upper-disc asymmetry is not determined, when the windows show it: the upper disc
+    slips in one direction only, so the other direction's level enters no equation."""
+    seen = set(np.unique(directions).tolist())
+    if seen not in ({1.0}, {-1.0}):
+        return None
+    missing = "negative" if seen == {1.0} else "positive"
+    level = "T_su - dT_su" if missing == "negative" else "T_su + dT_su"
+    if name == "db_u":
+        level = "b_u - db_u" if missing == "negative" else "b_u + db_u"
+    where = " of the conditions sharing it" if shared else ""
+    return (f"no slip of the upper disc in the {missing} direction in any run{where}: its "
+            f"{missing} level {level} enters no equation, so the asymmetry {name} is not "
+            "determined")
 
 
 def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
                        known: Sequence[Mapping[str, float]], settings: IdentificationSettings,
-                       *, bootstrap: int | None = None) -> EquationErrorFit:
-    """Stage 1 (see module docstring) over all conditions jointly."""
+                       *, bootstrap: int | None = None,
+                       defaults: Mapping[str, float] | None = None,
+                       upper_only: bool = False) -> EquationErrorFit:
+    """Stage 1 (see module docstring) over all conditions jointly.
+
+    Parameters the weak-form equations do not determine (:mod:`stickslip.identifiability`)
+    are held: first the upper disc's (asymmetries without runs in both directions), then the
+    Stribeck shape where the data show no Stribeck drop. ``defaults``: values to hold them at
+    instead of :data:`stickslip.identifiability.DEFAULTS`. ``upper_only``: fit the upper
+    disc's equation only (the lower disc's values are NaN), e.g. to screen a condition.
+    """
     cond_index = {c: i for i, c in enumerate(conditions)}
     nc = len(conditions)
     known = [dict(k) for k in known]
+    held: list[dict[str, Undetermined]] = [{} for _ in range(nc)]
     rows = {"weak_form": _windows, "derivatives": _samples}[settings.equation_error]
     up = rows(prepared, "upper", cond_index, settings)
-    lo = rows(prepared, "lower", cond_index, settings, segment_offset=10**6)
-    if len(lo.I0) == 0:
-        raise ValueError("no slip phases of the lower disc long enough for the weak form: "
+    lo = (_Windows.from_columns({k: [] for k in _WINDOW_COLUMNS}) if upper_only
+          else rows(prepared, "lower", cond_index, settings, segment_offset=10**6))
+    if (len(lo.I0) == 0 and not upper_only) or len(up.I0) == 0:
+        disc = "lower" if len(lo.I0) == 0 else "upper"
+        raise ValueError(f"no slip phases of the {disc} disc long enough for the weak form: "
                          f"need windows of {settings.window_s} s")
     # The lower equation is homogeneous: its scale comes from k_theta, which the upper
     # equation ties to the known k_m. So the upper disc is solved first, then the lower disc
@@ -483,19 +555,91 @@ def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
     lin = _Layout(_LINEAR, [n for n in settings.shared if n in _LINEAR], nc)
     nl = _Layout(_NONLINEAR, [n for n in settings.shared if n in _NONLINEAR], nc)
     n_up = len(up.I0)
-    upper_cols = sorted({lin.index[(n, c)] for n in UPPER_NAMES for c in range(nc)
-                         if n not in known[c]})
-    A, y = _design(up, lo, lin, known, np.zeros(len(lo.I0)))
+    label_text = _label_text(conditions)
+
+    def fixed(c: int) -> dict[str, float]:
+        return {**known[c], **{n: h.value for n, h in held[c].items()}}
+
+    def upper_columns() -> list[int]:
+        return sorted({lin.index[(n, c)] for n in UPPER_NAMES for c in range(nc)
+                       if n not in fixed(c)})
+
+    def hold(label, reason: str) -> None:
+        name, which = label
+        value, why = held_value(name, defaults)
+        for c in (range(nc) if which == "shared" else [int(which)]):
+            held[c][name] = Undetermined(value, why, reason)
+
+    # Identifiability of the upper disc's equations: hold what they do not determine.
+    unresolved: list[list[str]] = [[] for _ in range(nc)]
+    upper_cols = upper_columns()
+    A, y = _design(up, lo, lin, [fixed(c) for c in range(nc)], np.zeros(len(lo.I0)))
+    labels = [lin.labels[k] for k in upper_cols]
+    found = resolve(A[:n_up][:, upper_cols], labels, lambda lab: holdable(lab[0], defaults))
+    for label, direction in found.held.items():
+        name, which = label
+        conds = list(range(nc)) if which == "shared" else [int(which)]
+        reason = None
+        if name in ("dT_su", "db_u"):
+            reason = _asymmetry_reason(name, up.direction[np.isin(up.condition, conds)],
+                                       which == "shared" and nc > 1)
+        hold(label, reason or (
+            f"the weak-form equations of the upper disc determine only the combination "
+            f"{direction.text(label_text)} (singular value {direction.ratio:.1e} of the "
+            f"largest, below the threshold {RANK_TOLERANCE:g})"))
+    for direction in found.unresolved:
+        text = (f"the data do not determine the combination {direction.text(label_text)} of "
+                "the upper disc's parameters, and none of them has a value to hold")
+        for _, which in direction.components:
+            for c in (range(nc) if which == "shared" else [int(which)]):
+                unresolved[c].append(text)
+    upper_cols = upper_columns()
+    A, y = _design(up, lo, lin, [fixed(c) for c in range(nc)], np.zeros(len(lo.I0)))
     x_up, *_ = np.linalg.lstsq(A[:n_up][:, upper_cols], y[:n_up], rcond=None)
     res_up = A[:n_up][:, upper_cols] @ x_up - y[:n_up]
     s_up = float(np.sqrt(np.mean(res_up**2))) if n_up else float("nan")
-    known_lower = [dict(known[c]) for c in range(nc)]
+    r2_upper = []
+    for c in range(nc):  # the share of the motor torque's variation the fit explains
+        sel = up.condition == c
+        spread = float(np.sum((y[:n_up][sel] - np.mean(y[:n_up][sel])) ** 2)) if sel.any() \
+            else 0.0
+        r2_upper.append(1.0 - float(np.sum(res_up[sel] ** 2)) / spread if spread > 0
+                        else float("nan"))
+    if upper_only:
+        rng = np.random.default_rng(settings.seed)
+        A_up, y_up = A[:n_up][:, upper_cols], y[:n_up]
+        groups_up = _blocks(up, settings.bootstrap_block_s)
+        reps = [np.linalg.lstsq(A_up[iu], y_up[iu], rcond=None)[0] for iu in (
+            np.concatenate([groups_up[k] for k in rng.integers(0, len(groups_up),
+                                                               len(groups_up))])
+            for _ in range(settings.bootstrap if bootstrap is None else bootstrap))]
+        values, ses = [], []
+        for c in range(nc):
+            v = {n: math.nan for n in FIT_NAMES}
+            se = dict(v)
+            for n in UPPER_NAMES:
+                if n in fixed(c):
+                    v[n] = fixed(c)[n]
+                    continue
+                k = upper_cols.index(lin.index[(n, c)])
+                v[n] = float(x_up[k])
+                se[n] = float(np.std([r[k] for r in reps], ddof=1)) if len(reps) > 1 \
+                    else math.nan
+            values.append(v)
+            ses.append(se)
+        return EquationErrorFit(values, ses, s_up, math.nan, n_up, 0, pd.DataFrame(), held,
+                                unresolved, r2_upper)
+    known_lower = [fixed(c) for c in range(nc)]
     for c in range(nc):
         for n in UPPER_NAMES:
-            if n not in known[c]:
+            if n not in known_lower[c]:
                 known_lower[c][n] = float(x_up[upper_cols.index(lin.index[(n, c)])])
-    lower_cols = sorted({lin.index[(n, c)] for n in ("J_A", "T_cl", "dT_l", "b_l")
-                         for c in range(nc) if n not in known[c]})
+
+    def lower_columns() -> list[int]:
+        return sorted({lin.index[(n, c)] for n in ("J_A", "T_cl", "dT_l", "b_l")
+                       for c in range(nc) if n not in known[c]})
+
+    lower_cols = lower_columns()
 
     def solve_lower(z):
         om, de = unpack_nl(z)
@@ -509,19 +653,50 @@ def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
         de = np.array([math.exp(z[nl.index[("delta_sl", c)]]) for c in range(nc)])
         return om, de
 
-    z0 = np.zeros(nl.size)
-    for (name, c), k in nl.index.items():
-        z0[k] = math.log(known[c].get(name, getattr(NOMINAL, name)))
-    z = _grid_start(lambda zz: solve_lower(zz)[1], z0, nl, nc)
-    bounds = (np.log([0.01 if n == "omega_sl" else 0.5 for n, _ in nl.labels]),
-              np.log([100.0 if n == "omega_sl" else 6.0 for n, _ in nl.labels]))
-    z = least_squares(lambda zz: solve_lower(zz)[1], z, bounds=bounds, method="trf").x
+    def shape_fixed(k: int) -> bool:
+        name, which = nl.labels[k]
+        conds = range(nc) if which == "shared" else [int(which)]
+        return all(name in fixed(c) for c in conds)
+
+    def start_of(k: int) -> float:
+        name, which = nl.labels[k]
+        c = 0 if which == "shared" else int(which)
+        return math.log(fixed(c).get(name, getattr(NOMINAL, name)))
+
+    def fit_shape():
+        """The Stribeck shape (logarithms) by variable projection, and the standard errors of
+        the logarithms from the Jacobian (NaN where held)."""
+        z0 = np.array([start_of(k) for k in range(nl.size)])
+        free_z = np.array([not shape_fixed(k) for k in range(nl.size)])
+        se_log = np.full(nl.size, np.nan)
+        if not free_z.any():
+            return z0, se_log
+
+        def residual(zf):
+            z = z0.copy()
+            z[free_z] = zf
+            return solve_lower(z)[1]
+
+        # The grid sets every shape parameter; the held ones stay at their value.
+        zf = _grid_start(lambda z: solve_lower(np.where(free_z, z, z0))[1], z0, nl,
+                         nc)[free_z]
+        lo_b = np.log([0.01 if n == "omega_sl" else 0.5 for n, _ in nl.labels])[free_z]
+        hi_b = np.log([100.0 if n == "omega_sl" else 6.0 for n, _ in nl.labels])[free_z]
+        z = z0.copy()
+        opt = least_squares(residual, np.clip(zf, lo_b + 1e-9, hi_b - 1e-9),
+                            bounds=(lo_b, hi_b), method="trf")
+        z[free_z] = opt.x
+        dof = max(opt.fun.size - int(free_z.sum()) - len(lower_cols), 1)
+        cov = float(opt.fun @ opt.fun) / dof * np.linalg.pinv(opt.jac.T @ opt.jac)
+        se_log[free_z] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        return z, se_log
+
+    z, se_log = fit_shape()
     x_lo, res_lo, A_lo, y_lo = solve_lower(z)
-    s_lo = float(np.sqrt(np.mean(res_lo**2)))
     x = np.zeros(lin.size)
     x[upper_cols] = x_up
     x[lower_cols] = x_lo
-    values = _unpack_linear(x, z, lin, nl, known, nc)
+    values = _unpack_linear(x, z, lin, nl, [fixed(c) for c in range(nc)], nc)
 
     # Block bootstrap over slip phases (clusters) for the standard errors.
     # (The nonlinear parameters are held at their estimate: their spread is left to stage 2.)
@@ -529,23 +704,78 @@ def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
     A_up, y_up = A[:n_up][:, upper_cols], y[:n_up]
     groups_up = _blocks(up, settings.bootstrap_block_s)
     groups_lo = _blocks(lo, settings.bootstrap_block_s)
-    reps = []
-    for _ in range(settings.bootstrap if bootstrap is None else bootstrap):
-        iu = np.concatenate([groups_up[k] for k in rng.integers(0, len(groups_up),
-                                                                 len(groups_up))])
-        il = np.concatenate([groups_lo[k] for k in rng.integers(0, len(groups_lo),
-                                                                 len(groups_lo))])
-        xb = np.zeros(lin.size)
-        xb[upper_cols] = np.linalg.lstsq(A_up[iu], y_up[iu], rcond=None)[0]
-        xb[lower_cols] = np.linalg.lstsq(A_lo[il], y_lo[il], rcond=None)[0]
-        reps.append(_unpack_linear(xb, z, lin, nl, known, nc))
-    ses = [{name: float(np.std([r[c][name] for r in reps], ddof=1)) if reps else float("nan")
-            for name in FIT_NAMES} for c in range(nc)]
+
+    def replicates(z, x_lo_cols, A_lo, y_lo, n_rep):
+        reps = []
+        for _ in range(n_rep):
+            iu = np.concatenate([groups_up[k] for k in rng.integers(0, len(groups_up),
+                                                                     len(groups_up))])
+            il = np.concatenate([groups_lo[k] for k in rng.integers(0, len(groups_lo),
+                                                                     len(groups_lo))])
+            xb = np.zeros(lin.size)
+            xb[upper_cols] = np.linalg.lstsq(A_up[iu], y_up[iu], rcond=None)[0]
+            xb[x_lo_cols] = np.linalg.lstsq(A_lo[il], y_lo[il], rcond=None)[0]
+            reps.append(_unpack_linear(xb, z, lin, nl, [fixed(c) for c in range(nc)], nc))
+        return reps
+
+    n_rep = settings.bootstrap if bootstrap is None else bootstrap
+    reps = replicates(z, lower_cols, A_lo, y_lo, n_rep)
+    # No measurable Stribeck drop: the shape of a drop that is not there is not determined.
+    reshape = False
+    for c in range(nc):
+        drop = values[c]["T_sl"] - values[c]["T_cl"]
+        se = (float(np.std([r[c]["T_sl"] - r[c]["T_cl"] for r in reps], ddof=1))
+              if len(reps) > 1 else float("nan"))
+        flat = _stribeck_indistinct(A_lo, lower_cols, lin, c)
+        vague = [f"log {n} +- {se_log[nl.index[(n, c)]]:.2g}" for n in _NONLINEAR
+                 if se_log[nl.index[(n, c)]] > MAX_LOG_SE]
+        if flat:
+            why = ("the Stribeck term cannot be told from the Coulomb level over the measured "
+                   "velocities of the lower disc")
+        elif np.isfinite(se) and abs(drop) <= 2.0 * se:
+            why = (f"no measurable Stribeck drop: T_sl - T_cl = {drop:.3g} +- {se:.2g} N m is "
+                   "within two standard errors of 0")
+        elif abs(drop) < MIN_DROP * abs(values[c]["T_sl"]):
+            why = (f"no Stribeck drop that matters: T_sl - T_cl = {drop:.3g} N m is below "
+                   f"{MIN_DROP:.0%} of the static level T_sl")
+        elif vague:
+            why = (f"the Stribeck drop T_sl - T_cl = {drop:.3g} N m is too small for the data "
+                   f"to fix its shape ({', '.join(vague)}: beyond a factor e)")
+        else:
+            continue
+        for name in _NONLINEAR:
+            if name not in fixed(c) and holdable(name, defaults):
+                value, held_at = held_value(name, defaults)
+                held[c][name] = Undetermined(value, held_at, why + ", so the shape of the drop "
+                                             f"({name}) is not determined")
+                reshape = True
+    if reshape:  # refit at the held shape
+        known_lower = [{**known_lower[c], **{n: h.value for n, h in held[c].items()}}
+                       for c in range(nc)]
+        z, _ = fit_shape()
+        x_lo, res_lo, A_lo, y_lo = solve_lower(z)
+        x[lower_cols] = x_lo
+        values = _unpack_linear(x, z, lin, nl, [fixed(c) for c in range(nc)], nc)
+        reps = replicates(z, lower_cols, A_lo, y_lo, n_rep)
+    s_lo = float(np.sqrt(np.mean(res_lo**2)))
+    ses = [{name: float(np.std([r[c][name] for r in reps], ddof=1)) if len(reps) > 1
+            else float("nan") for name in FIT_NAMES} for c in range(nc)]
 
     om, de = unpack_nl(z)
     samples = _friction_samples(lo, values, conditions, om, de)
     return EquationErrorFit(values, ses, float(s_up), float(s_lo), len(up.I0), len(lo.I0),
-                            samples)
+                            samples, held, unresolved, r2_upper)
+
+
+def _stribeck_indistinct(A_lo: FloatArray, cols: Sequence[int], lin: _Layout, c: int) -> bool:
+    """Whether condition ``c``'s Stribeck column is (nearly) a multiple of its Coulomb column
+    over the data (the fitted shape put the whole drop beyond, or below, every measured
+    velocity): then the drop and its shape are not determined separately."""
+    key = ("dT_l", c), ("T_cl", c)
+    if any(k not in lin.index or lin.index[k] not in cols for k in key):
+        return False
+    sub = A_lo[:, [cols.index(lin.index[k]) for k in key]]
+    return bool(null_directions(sub, ["dT_l", "T_cl"]))
 
 
 def _blocks(win: _Windows, block_s: float) -> list[npt.NDArray[np.int64]]:
@@ -719,7 +949,13 @@ def simulate_segment(seg: Segment, v: Mapping[str, float], rtol: float,
 
 @dataclass(frozen=True, slots=True)
 class IdentificationResult:
-    """Identified parameters per condition, with uncertainty and fit statistics."""
+    """Identified parameters of a group of conditions fitted together, with uncertainty and
+    fit statistics (index ``c`` over :attr:`conditions`).
+
+    ``held``: per condition, the parameters the data do not determine, held at a documented
+    value (never reported with a standard error); ``undetermined``: directions that the
+    output-error fit's Jacobian did not determine (empty for a usable fit).
+    """
 
     conditions: tuple[str, ...]
     values: list[dict[str, float]]
@@ -730,6 +966,8 @@ class IdentificationResult:
     known: list[dict[str, float]]
     equation_error: EquationErrorFit
     warnings: list[list[str]] = field(default_factory=list)
+    held: list[dict[str, Undetermined]] = field(default_factory=list)
+    undetermined: list = field(default_factory=list)
 
     def parameters(self, c: int) -> Parameters:
         v = {**self.values[c], **self.known[c]}
@@ -737,14 +975,19 @@ class IdentificationResult:
         return Parameters(**full, name=self.conditions[c])
 
     def to_dict(self, c: int) -> dict[str, object]:
-        """The ``results/<condition>/params.json`` document of condition ``c``."""
+        """The ``results/conditions/<condition>/params.json`` document of condition ``c``."""
         params = {}
         v = {**self.values[c], **self.known[c]}
+        held = self.held[c] if self.held else {}
         for name in UNITS:
             value = v.get(name, 0.0 if name == "c_theta" else getattr(NOMINAL, name))
             entry: dict[str, object] = {"value": float(value), "unit": UNITS[name]}
             if name in self.known[c]:
                 entry["status"] = "known"
+            elif name in held:
+                h = held[name]
+                entry.update(value=h.value, status="undetermined", reason=h.reason,
+                             held_at=h.held_at, standard_error=None, ci95=None)
             elif name in self.values[c]:
                 se = self.standard_errors[c][name]
                 s = _larger(se)
@@ -762,6 +1005,7 @@ class IdentificationResult:
         return {
             "name": self.conditions[c],
             "parameters": params,
+            "undetermined": {n: h.reason for n, h in held.items()},
             "statistics": self.statistics[c],
             "correlations": {a: {b: float(corr.loc[a, b]) for b in corr.columns}
                              for a in corr.index},
@@ -778,35 +1022,368 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
+#: Fewest weak-form windows per disc with which a condition can support the fit: several per
+#: parameter of each disc's equation (six for the upper disc).
+MIN_WINDOWS = 30
+#: Fewest encoder counts the angle of a disc must span in some run for the disc to have moved
+#: (a quiet encoder dithers by one count; noise on a disconnected one by a few).
+MIN_MOTION_COUNTS = 20
+#: Smallest share of the variation of the motor torque across the upper disc's windows that a
+#: condition's own weak-form fit must explain (a real set-up explains well over 90 %).
+MIN_R2_UPPER = 0.5
+#: Level of the consistency test of the shared parameters (Bonferroni over the parameters).
+CONSISTENCY_ALPHA = 1e-3
+#: Smallest relative difference of a shared parameter that the consistency test counts
+#: (see :func:`consistency`).
+CONSISTENCY_MARGIN = 0.01
+
+
+@dataclass(frozen=True, slots=True)
+class Screening:
+    """Can a condition support the fit, and what its own weak-form fit says.
+
+    ``problems``: why the condition cannot be identified at all (empty if it can);
+    ``windows_upper``, ``windows_lower``: weak-form windows per disc; ``motion_counts``: per
+    disc, the largest span of its angle in any run [encoder counts]; ``solo``: stage 1 fitted
+    to this condition alone (every parameter per condition), None when not usable.
+    """
+
+    condition: str
+    problems: tuple[str, ...]
+    windows_upper: int
+    windows_lower: int
+    motion_counts: dict[str, float]
+    solo: EquationErrorFit | None = None
+
+    @property
+    def usable(self) -> bool:
+        return not self.problems
+
+    def to_dict(self) -> dict[str, object]:
+        return {"usable": self.usable, "problems": list(self.problems),
+                "weak_form_windows": {"upper": self.windows_upper, "lower": self.windows_lower},
+                "motion_counts": self.motion_counts,
+                "r2_upper": self.solo.r2_upper[0] if self.solo else None}
+
+
+def screen_condition(condition: Condition, prepared: Sequence[Prepared],
+                     settings: IdentificationSettings,
+                     defaults: Mapping[str, float] | None = None) -> Screening:
+    """Whether one condition can support the fit (module docstring, "Isolation"): its discs
+    move, they slip long enough for the weak form, and its own fit is physical and explains
+    the motor torque."""
+    known = {k: float(v) for k, v in condition.info.known.items()}
+    problems: list[str] = []
+    if not set(known) & (set(UNITS) - {"omega_sl", "delta_sl"}):
+        problems.append("`known` in condition.yaml fixes no torque/inertia scale (e.g. k_m)")
+    motion, windows = {}, {"upper": 0, "lower": 0}
+
+    def too_few(disc: str) -> str:
+        return (f"no slip phases of the {disc} disc long enough for the weak form: "
+                f"{windows[disc]} windows of {settings.window_s} s, at least {MIN_WINDOWS} "
+                "needed")
+
+    for disc in ("upper", "lower"):
+        spans = [float(np.ptp(r.theta_u if disc == "upper" else r.theta_l))
+                 / (r.quantum_u if disc == "upper" else r.quantum_l) for r in prepared]
+        motion[disc] = max(spans, default=0.0)
+        if motion[disc] < MIN_MOTION_COUNTS:
+            problems.append(
+                f"no motion: the {disc} disc's angle never spans more than "
+                f"{motion[disc]:.0f} encoder counts in any run ({MIN_MOTION_COUNTS} needed); "
+                "the logs hold noise, not rotation (disconnected encoder, motor off?)")
+    if not problems:
+        windows["lower"] = sum(sum(1 for _ in window_spans(r, "lower", window_length(
+            r, settings.window_s))) for r in prepared)
+        if windows["lower"] < MIN_WINDOWS:
+            problems.append(too_few("lower"))
+    if problems:
+        return Screening(condition.id, tuple(problems), windows["upper"], windows["lower"],
+                         motion)
+    alone = dataclasses.replace(settings, shared=())
+    try:
+        solo = fit_equation_error(prepared, [condition.id], [known], alone, defaults=defaults,
+                                  bootstrap=min(settings.bootstrap, 200), upper_only=True)
+    except (ValueError, np.linalg.LinAlgError) as err:
+        problems.append(f"its own weak-form fit fails: {err}")
+        return Screening(condition.id, tuple(problems), windows["upper"], windows["lower"],
+                         motion)
+    windows["upper"] = solo.n_windows_upper
+    if windows["upper"] < MIN_WINDOWS:
+        problems.append(too_few("upper"))
+    v = solo.values[0]
+    bad = [f"{n} = {v[n]:.3g}" for n in ("J_u", "k_theta") if not v[n] > 0]
+    if bad:
+        problems.append("its own weak-form fit is not physical (" + ", ".join(bad) + "): the "
+                        "logs do not follow the model's equations of motion")
+    if solo.unresolved[0]:
+        problems.append(solo.unresolved[0][0])
+    r2 = solo.r2_upper[0]
+    if np.isfinite(r2) and r2 < MIN_R2_UPPER:
+        problems.append(f"its own fit explains only {max(r2, 0.0):.0%} of the variation of the "
+                        f"motor torque across the upper disc's windows ({MIN_R2_UPPER:.0%} "
+                        "needed): the angles do not respond to the voltage as a driven disc "
+                        "does")
+    return Screening(condition.id, tuple(problems), windows["upper"], windows["lower"], motion,
+                     None if problems else solo)
+
+
+def consistency(screenings: Sequence[Screening], shared: Sequence[str],
+                alpha: float = CONSISTENCY_ALPHA, margin: float = CONSISTENCY_MARGIN
+                ) -> tuple[list[str], dict[str, str]]:
+    """Which conditions may share the ``shared`` parameters of the drive side (the upper
+    disc and the string: the same hardware in every condition, which changes the brake).
+
+    Each condition's own weak-form estimate of such a parameter is compared with the
+    inverse-variance mean of the others' (standard errors from the block bootstrap):
+    inconsistent when ``|z|`` exceeds the two-sided level ``alpha`` with Bonferroni over the
+    parameters tested *and* the difference exceeds ``margin`` of the parameter (of its level,
+    for an asymmetry). The margin keeps the test to what the sharing is about, one set-up:
+    the data pin these parameters to 1e-4 relative, finer than the model's own misfit moves
+    them between conditions (a hidden friction effect shifts ``k_theta`` by about 1e-3),
+    while another set-up or a wrong ``known`` scale moves them by percents. The worst offender
+    is removed while three or more conditions remain; two that disagree are both identified
+    alone (which one is right cannot be told). The lower disc's parameters (``J_A``) are not
+    tested: the friction model's misfit biases them per condition (3 % on the shipped data).
+
+    Returns the names that share and, for the others, why they do not.
+    """
+    from scipy.stats import norm
+
+    tested = [n for n in shared if n in UPPER_NAMES]
+    group = [sc for sc in screenings if sc.solo is not None]
+    apart: dict[str, str] = {}
+    level_of = {"dT_su": "T_su", "db_u": "b_u"}
+
+    def deviations(sc: Screening, others: Sequence[Screening]) -> dict[str, tuple[float, float]]:
+        """name -> (z, relative difference) of ``sc`` against the others."""
+        out = {}
+        v, se = sc.solo.values[0], sc.solo.standard_errors[0]
+        for name in tested:
+            if name in sc.solo.held[0] or not (np.isfinite(se[name]) and se[name] > 0):
+                continue
+            pairs = [(o.solo.values[0][name], o.solo.standard_errors[0][name]) for o in others
+                     if name not in o.solo.held[0]]
+            pairs = [(x, e) for x, e in pairs if np.isfinite(e) and e > 0]
+            if not pairs:
+                continue
+            w = np.array([1.0 / e**2 for _, e in pairs])
+            mean = float(np.sum(w * np.array([x for x, _ in pairs])) / np.sum(w))
+            z = (v[name] - mean) / math.sqrt(se[name] ** 2 + 1.0 / float(np.sum(w)))
+            scale = abs(v[level_of.get(name, name)]) or 1.0
+            out[name] = (z, abs(v[name] - mean) / scale)
+        return out
+
+    while len(group) >= 2:
+        worst, worst_ratio, worst_name, worst_dev = None, 1.0, "", (0.0, 0.0)
+        for sc in group:
+            dev = deviations(sc, [o for o in group if o is not sc])
+            if not dev:
+                continue
+            crit = float(norm.isf(alpha / (2 * len(dev))))
+            for name, (z, rel) in dev.items():
+                ratio = abs(z) / crit
+                if rel > margin and ratio > worst_ratio:
+                    worst, worst_ratio, worst_name, worst_dev = sc, ratio, name, (z, rel)
+        if worst is None:
+            break
+        text = (f"its estimate of the shared {worst_name} differs from the other conditions' "
+                f"by {worst_dev[1]:.1%} (z = {worst_dev[0]:+.1f}: beyond the two-sided {alpha:g} "
+                f"level with Bonferroni over {len(tested)} parameters, and beyond the "
+                f"{margin:.0%} that one set-up allows)")
+        if len(group) == 2:
+            for sc in group:
+                apart[sc.condition] = ("the two conditions disagree on the shared parameters, "
+                                       "and which one is right cannot be told: " + text)
+            group = []
+            break
+        apart[worst.condition] = text
+        group = [sc for sc in group if sc is not worst]
+    return [sc.condition for sc in group], apart
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Every condition's identification: screened, grouped, fitted.
+
+    ``status[name]`` is ``"joint"`` (fitted with the other conditions, sharing
+    ``settings.shared``), ``"alone"`` (quarantined from the joint estimate and fitted on its
+    own; ``notes`` says why) or ``"failed"`` (cannot be identified; ``notes`` says why).
+    Conditions are indexed ``c`` in the order given.
+    """
+
+    conditions: tuple[str, ...]
+    screening: dict[str, Screening]
+    status: dict[str, str]
+    notes: dict[str, str]
+    groups: tuple[IdentificationResult, ...]
+    settings: IdentificationSettings
+
+    def _where(self, c: int) -> tuple[IdentificationResult, int] | None:
+        name = self.conditions[c]
+        for g in self.groups:
+            if name in g.conditions:
+                return g, g.conditions.index(name)
+        return None
+
+    def identified(self, c: int) -> bool:
+        return self._where(c) is not None
+
+    @property
+    def values(self) -> list[dict[str, float] | None]:
+        out = []
+        for c in range(len(self.conditions)):
+            where = self._where(c)
+            out.append(where[0].values[where[1]] if where else None)
+        return out
+
+    @property
+    def warnings(self) -> list[list[str]]:
+        out = []
+        for c in range(len(self.conditions)):
+            where = self._where(c)
+            out.append(where[0].warnings[where[1]] if where else [])
+        return out
+
+    def parameters(self, c: int) -> Parameters:
+        where = self._where(c)
+        if where is None:
+            raise ValueError(f"condition {self.conditions[c]!r} was not identified: "
+                             f"{self.notes.get(self.conditions[c], '')}")
+        return where[0].parameters(where[1])
+
+    def to_dict(self, c: int) -> dict[str, object]:
+        """The ``params.json`` document of condition ``c``; a condition that could not be
+        identified has ``status: failed``, the ``message`` why and no ``parameters``
+        (:func:`stickslip.workflow.failure_of` recognises it)."""
+        name = self.conditions[c]
+        screening = self.screening[name].to_dict()
+        where = self._where(c)
+        if where is None:
+            return {"name": name, "status": "failed", "stage": "identification",
+                    "message": f"{name} cannot be identified: {self.notes.get(name, '')}",
+                    "screening": screening}
+        doc = where[0].to_dict(where[1])
+        estimated = {"joint": "jointly with " + (", ".join(
+            n for n in where[0].conditions if n != name) or "no other condition"),
+            "alone": "on its own, quarantined from the joint estimate"}[self.status[name]]
+        return {"name": name, "status": "identified", "estimated": estimated,
+                "quarantine_reason": self.notes.get(name), **{
+                    k: v for k, v in doc.items() if k != "name"}, "screening": screening}
+
+
 def identify(conditions: Sequence[Condition], settings: IdentificationSettings | None = None
-             ) -> IdentificationResult:
-    """Identify every condition's model (stage 1, then stage 2 unless disabled)."""
+             ) -> Identification:
+    """Identify every condition's model: screen each condition, fit those that may share
+    parameters jointly and the others alone (stage 1, then stage 2 unless disabled).
+
+    Parameters the data do not determine are held at ``settings.defaults`` or else at
+    :data:`stickslip.identifiability.DEFAULTS`.
+    """
     settings = settings or IdentificationSettings()
+    defaults = settings.defaults
+    names = tuple(c.id for c in conditions)
+    prepared = {c.id: [prepare_run(c.id, r, settings) for r in c.runs] for c in conditions}
+    log.info("prepared %d runs of %d conditions", sum(map(len, prepared.values())),
+             len(conditions))
+    screening = {c.id: screen_condition(c, prepared[c.id], settings, defaults)
+                 for c in conditions}
+    status: dict[str, str] = {}
+    notes: dict[str, str] = {}
+    for name, sc in screening.items():
+        if not sc.usable:
+            status[name], notes[name] = "failed", "; ".join(sc.problems)
+            log.warning("%s cannot be identified: %s", name, notes[name])
+    usable = [screening[n] for n in names if screening[n].usable]
+    joint, apart = consistency(usable, settings.shared)
+    for name, why in apart.items():
+        log.warning("%s is quarantined from the joint estimate: %s", name, why)
+    plan = ([(joint, settings)] if joint else []) + [
+        ([name], dataclasses.replace(settings, shared=())) for name in apart]
+    by_name = {c.id: c for c in conditions}
+    groups = []
+    for members, group_settings in plan:
+        try:
+            result = _identify_group([by_name[n] for n in members], prepared, group_settings,
+                                     defaults)
+        except _Unidentifiable as err:
+            for n in members:
+                status[n], notes[n] = "failed", str(err)
+            log.warning("%s cannot be identified: %s", ", ".join(members), err)
+            continue
+        groups.append(result)
+        for n in members:
+            status[n] = "joint" if group_settings is settings else "alone"
+            if n in apart:
+                notes[n] = apart[n]
+    return Identification(names, screening, status, notes, tuple(groups), settings)
+
+
+class _Unidentifiable(ValueError):
+    """The data of a group of conditions do not determine some parameter without a value to
+    hold."""
+
+
+def _identify_group(conditions: Sequence[Condition], prepared: Mapping[str, list[Prepared]],
+                    settings: IdentificationSettings,
+                    defaults: Mapping[str, float] | None) -> IdentificationResult:
+    """Stages 1 and 2 for conditions fitted together (sharing ``settings.shared``)."""
     names = [c.id for c in conditions]
     cond_index = {n: i for i, n in enumerate(names)}
     known = [{k: float(v) for k, v in c.info.known.items()} for c in conditions]
-    for c, kn in zip(conditions, known, strict=True):
-        if not set(kn) & (set(UNITS) - {"omega_sl", "delta_sl"}):
-            raise ValueError(f"condition {c.id!r}: `known` fixes no torque/inertia scale")
-    prepared = [prepare_run(c.id, r, settings) for c in conditions for r in c.runs]
-    log.info("prepared %d runs of %d conditions", len(prepared), len(conditions))
-    ee = fit_equation_error(prepared, names, known, settings)
-    log.info("equation error: %d upper and %d lower windows; %s", ee.n_windows_upper,
-             ee.n_windows_lower, ee.values)
+    runs = [r for n in names for r in prepared[n]]
+    ee = fit_equation_error(runs, names, known, settings, defaults=defaults)
+    log.info("equation error (%s): %d upper and %d lower windows; held %s", ", ".join(names),
+             ee.n_windows_upper, ee.n_windows_lower,
+             {names[c]: sorted(h) for c, h in enumerate(ee.held) if h} or "none")
+    if any(ee.unresolved):
+        raise _Unidentifiable(next(u for u in ee.unresolved if u)[0])
     if not settings.output_error:
         ses = [{n: {"jacobian": float("nan"), "bootstrap": ee.standard_errors[c][n]}
-                for n in FIT_NAMES if n not in known[c]} for c in range(len(names))]
+                for n in FIT_NAMES if n not in known[c] and n not in ee.held[c]}
+               for c in range(len(names))]
         stats = [{"stage": "equation_error", "rms_upper": ee.rms_upper,
                   "rms_lower": ee.rms_lower} for _ in names]
         corr = [pd.DataFrame() for _ in names]
-        return _finish(names, ee.values, ses, corr, stats, settings, known, ee)
-    return _output_error(prepared, names, cond_index, known, ee, settings)
+        result = _finish(names, ee.values, ses, corr, stats, settings, known, ee)
+    else:
+        result = _output_error(runs, names, cond_index, known, ee, settings)
+        if result.undetermined:
+            # Directions the shooting equations leave open: hold what can be held, once.
+            label_text = _label_text(names)
+            held = [dict(h) for h in ee.held]
+            for d in result.undetermined:
+                options = [lab for lab in d.components if holdable(lab[0], defaults)]
+                if not options:
+                    raise _Unidentifiable(
+                        f"the data do not determine the combination {d.text(label_text)}, "
+                        "and none of its parameters has a value to hold")
+                name, which = max(options, key=lambda lab: abs(d.components[lab]))
+                value, why = held_value(name, defaults)
+                for c in (range(len(names)) if which == "shared" else [int(which)]):
+                    held[c][name] = Undetermined(value, why, (
+                        f"the output-error fit determines only the combination "
+                        f"{d.text(label_text)} (singular value {d.ratio:.1e} of the largest)"))
+            ee = dataclasses.replace(ee, held=held)
+            result = _output_error(runs, names, cond_index, known, ee, settings)
+            if result.undetermined:
+                raise _Unidentifiable("the data do not determine the combination "
+                                      f"{result.undetermined[0].text(label_text)}")
+    for c, name in enumerate(names):
+        try:
+            result.parameters(c)
+        except ValueError as err:  # never hand a degenerate model downstream
+            raise _Unidentifiable(f"the identified model of {name} is not physical: {err}"
+                                  ) from None
+    return result
 
 
 def _output_error(prepared, names, cond_index, known, ee, settings) -> IdentificationResult:
     nc = len(names)
+    # Held parameters (not determined by the data) are fixed like known ones.
+    fixed = [{**known[c], **{n: h.value for n, h in ee.held[c].items()}} for c in range(nc)]
     segments = make_segments(prepared, cond_index, settings)
-    free = [[n for n in FIT_NAMES if n not in known[c]] for c in range(nc)]
+    free = [[n for n in FIT_NAMES if n not in fixed[c]] for c in range(nc)]
     all_free = sorted({n for f in free for n in f}, key=FIT_NAMES.index)
     lay = _Layout(all_free, [n for n in settings.shared if n in all_free], nc)
     n_g = lay.size
@@ -832,9 +1409,9 @@ def _output_error(prepared, names, cond_index, known, ee, settings) -> Identific
 
     def values_of(g, c):
         phys = to_physical @ g
-        v = dict(known[c])
+        v = dict(fixed[c])
         for name in all_free:
-            if name not in known[c]:
+            if name not in fixed[c]:
                 v[name] = float(phys[lay.index[(name, c)]])
         for name in FIT_NAMES:
             v.setdefault(name, getattr(NOMINAL, name))
@@ -958,6 +1535,9 @@ def _output_error(prepared, names, cond_index, known, ee, settings) -> Identific
         S_i.append(Ai.T @ Ai - AtB @ BtB_inv @ AtB.T)
         g_i.append(Ai.T @ ri - AtB @ BtB_inv @ (Bi.T @ ri))
     S_i, g_i = np.array(S_i), np.array(g_i)
+    # After the fit: directions the shooting equations do not determine either.
+    w, Q = np.linalg.eigh(0.5 * (S_i.sum(axis=0) + S_i.sum(axis=0).T))
+    undetermined = null_directions(np.sqrt(np.clip(w, 0.0, None))[:, None] * Q.T, lay.labels)
     cov = to_physical @ (s2 * np.linalg.pinv(S_i.sum(axis=0))) @ to_physical.T
     se_jac = np.sqrt(np.clip(np.diag(cov), 0, None))
     # Block bootstrap over segments (one per slip phase: cycles), stratified by condition:
@@ -992,10 +1572,12 @@ def _output_error(prepared, names, cond_index, known, ee, settings) -> Identific
             "equation_error_rms_upper": ee.rms_upper, "equation_error_rms_lower": ee.rms_lower,
             "equation_error_windows": ee.n_windows_upper + ee.n_windows_lower,
         })
-    return _finish(names, values, ses, corrs, stats, settings, known, ee)
+    return _finish(names, values, ses, corrs, stats, settings, known, ee,
+                   undetermined)
 
 
-def _finish(names, values, ses, corrs, stats, settings, known, ee) -> IdentificationResult:
+def _finish(names, values, ses, corrs, stats, settings, known, ee, undetermined=()
+            ) -> IdentificationResult:
     warnings = []
     for c in range(len(names)):
         w = []
@@ -1020,33 +1602,52 @@ def _finish(names, values, ses, corrs, stats, settings, known, ee) -> Identifica
                              "the data determine a combination of them better than each")
         warnings.append(w)
     return IdentificationResult(tuple(names), values, ses, corrs, stats, settings.shared,
-                                [dict(k) for k in known], ee, warnings)
+                                [dict(k) for k in known], ee, warnings,
+                                [dict(h) for h in ee.held], list(undetermined))
 
 
 # ---------------------------------------------------------------------------------------------
 # Outputs
 # ---------------------------------------------------------------------------------------------
-def result_document(result: IdentificationResult, settings: IdentificationSettings
+def result_document(result: Identification, settings: IdentificationSettings
                     ) -> dict[str, object]:
     """``results/identification/joint.json``: every condition's ``params.json`` document and
     the settings used."""
-    import dataclasses
-
     return {"settings": dataclasses.asdict(settings),
             "conditions": {name: result.to_dict(c) for c, name in enumerate(result.conditions)}}
 
 
-def friction_fit_table(result: IdentificationResult) -> pd.DataFrame:
-    """Measured lower-disc friction samples with the identified model's value (all conditions).
+#: Columns of ``friction_samples.csv`` / ``friction_fit.csv``.
+FRICTION_SAMPLE_COLUMNS = ("condition", "run", "t", "omega_l", "T_fl_measured", "T_fl_model")
+
+
+def friction_fit_table(result: Identification) -> pd.DataFrame:
+    """Measured lower-disc friction samples with the identified model's value (all identified
+    conditions).
 
     Columns: ``condition``, ``run``, ``t`` [s] (window centre), ``omega_l`` [rad/s]
     (phi-weighted mean velocity of the window), ``T_fl_measured`` [N m] (phi-weighted mean
     friction torque from the equation of motion in weak form, with the identified ``J_A`` and
     ``k_theta``), ``T_fl_model`` [N m] (the identified friction law over the same window).
     """
-    samples = result.equation_error.friction_samples.copy()
-    if samples.empty:
-        return samples
+    tables = []
+    for group in result.groups:
+        samples = group.equation_error.friction_samples.copy()
+        if samples.empty:
+            continue
+        # Re-evaluate with the final (stage-2) parameters.
+        for c, name in enumerate(group.conditions):
+            sel = samples.condition == name
+            law = group.parameters(c).lower_friction
+            w = samples.loc[sel, "omega_l"].to_numpy()
+            samples.loc[sel, "T_fl_model"] = law.T_c(w) * np.sign(w)
+        tables.append(samples)
+    if not tables:
+        return pd.DataFrame(columns=list(FRICTION_SAMPLE_COLUMNS))
+    order = {name: i for i, name in enumerate(result.conditions)}
+    table = pd.concat(tables, ignore_index=True)
+    return table.sort_values("condition", key=lambda col: col.map(order), kind="stable"
+                             ).reset_index(drop=True)
     # Re-evaluate with the final (stage-2) parameters.
     for c, name in enumerate(result.conditions):
         sel = samples.condition == name

@@ -705,7 +705,7 @@ def write_report(
 def data_section(records: Sequence[Mapping[str, Any]], raw_dir: str = "data/raw") -> Section:
     """The "Measured data" section: the conditions and runs the loader found (or rejected).
 
-    ``records`` are the ``results/<condition>/ingest.json`` of every condition folder
+    ``records`` are the ``results/conditions/<condition>/ingest.json`` of every condition folder
     (:func:`stickslip.workflow.ingest_condition`).
     """
     if not records:

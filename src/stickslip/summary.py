@@ -222,7 +222,7 @@ def load_compared(params: Sequence[str | Path], points: Sequence[str | Path],
                   experiments: Sequence[str | Path], order: Sequence[str] | None = None
                   ) -> dict[str, ComparedCondition]:
     """The :class:`ComparedCondition` of the conditions whose files are given (paths
-    ``results/<condition>/{params.json, points.json, experiment.csv}``), in ``order`` (the
+    ``results/conditions/<condition>/{params.json, points.json, experiment.csv}``), in ``order`` (the
     conditions' names, e.g. those of the summary) or else in the order of ``params``."""
     models = {Path(p).parent.name: Parameters.from_dict(json.loads(Path(p).read_text()),
                                                         name=Path(p).parent.name)

@@ -101,7 +101,7 @@ DIRTY = "-dirty"
 # -- summary.csv -------------------------------------------------------------------------------
 @dataclass(frozen=True, slots=True)
 class ConditionResults:
-    """The result documents of one condition (parsed JSON files of ``results/<condition>/``).
+    """The result documents of one condition (parsed JSON files of ``results/conditions/<condition>/``).
 
     ``record``: ``ingest.json``; ``params``: ``params.json``; ``thresholds``: ``thresholds.json``
     (of the identified model); ``points``: ``points.json`` (its bifurcation diagram);
@@ -178,7 +178,7 @@ def summary_row(name: str, results: ConditionResults) -> dict[str, str]:
         "E_experiment_V": number_text(nov.get("value")),
         "E_experiment_low_V": number_text(nov.get("lower_bound")),
         "E_experiment_high_V": number_text(nov.get("upper_bound")),
-        "verdict": verdict_text(results.discrepancy, f"results/{name}/discrepancy.json"),
+        "verdict": verdict_text(results.discrepancy, f"results/conditions/{name}/discrepancy.json"),
     })
     return row
 
@@ -219,7 +219,7 @@ def _load_json(path: str | Path) -> Any:
 
 
 def read_json_by_condition(paths: Iterable[str | Path]) -> dict[str, Any]:
-    """``{condition: parsed JSON}`` of files ``results/<condition>/<name>.json``."""
+    """``{condition: parsed JSON}`` of files ``results/conditions/<condition>/<name>.json``."""
     return {Path(p).parent.name: _load_json(p) for p in paths}
 
 

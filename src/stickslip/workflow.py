@@ -1,15 +1,28 @@
-"""Helpers the workflow's scripts share: logging, checksums, the ingest policy.
+"""Helpers the workflow's scripts share: logging, checksums, the ingest policy, and the
+isolation of one condition's failure.
 
 The scripts in ``workflow/scripts/`` hold no science; what they have in common lives here.
+
+**One condition's failure never stops the others.** A per-condition job runs its work through
+:func:`run_condition_job`. If the work raises, or an upstream result of the same condition is a
+failure, the job still ends successfully, writing every declared output as a *status
+placeholder*: JSON outputs hold a status document (:func:`status_document`: ``status``
+``"failed"`` or ``"skipped"``, the ``stage``, the ``message``, the ``log`` file), CSV outputs
+a one-row table with the same fields, PNG outputs a blank 1x1 image. Every reader checks the
+JSON first (:func:`failure_of`); the report shows the condition's section with what failed
+and why, and where the log is. A failure of the workflow itself (a bug in a shared rule, a
+full disk) is not caught here: only per-condition work is guarded.
 """
 
 from __future__ import annotations
 
+import base64
 import hashlib
 import json
 import logging
 import shutil
-from collections.abc import Mapping
+import traceback
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -41,8 +54,9 @@ def ingest_condition(folder: str | Path, settings: LoaderSettings | Mapping[str,
                      results_dir: str | Path, on_invalid: str = "report") -> dict[str, Any]:
     """Validate one condition folder and describe it for the rest of the pipeline.
 
-    Returns (and the ``ingest_condition`` rule writes to ``results/<condition>/ingest.json``)
-    ``{condition, valid, checksum, problems, info, runs}``. For an invalid condition, with
+    Returns (and the ``ingest_condition`` rule writes to
+    ``results/conditions/<condition>/ingest.json``) ``{condition, valid, checksum, problems,
+    info, runs}``. For an invalid condition, with
     ``on_invalid="report"``, the problems are recorded, every earlier result of the condition
     in ``results_dir`` is deleted (so no stale result survives as if fresh), and no later stage
     runs for it; with ``on_invalid="fail"`` the :class:`~stickslip.logs.LogFormatError` is
@@ -76,3 +90,97 @@ def ingest_condition(folder: str | Path, settings: LoaderSettings | Mapping[str,
     )
     log.info("%s: valid, %d runs", folder.name, len(condition.runs))
     return record
+
+
+# -- one condition's failure ----------------------------------------------------------------------
+FAILED, SKIPPED = "failed", "skipped"
+#: A blank 1x1 PNG: what a figure output of a failed job holds.
+_BLANK_PNG = base64.b64decode(
+    "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAQAAAC1HAwCAAAAC0lEQVR42mNkYAAAAAYAAjCB0C8AAAAASUVORK5CYII=")
+
+
+def status_document(status: str, stage: str, message: str, log_file: str | None = None,
+                    condition: str | None = None) -> dict[str, Any]:
+    """What a JSON output of a job that failed (or was skipped because an upstream result
+    failed) holds instead of its result."""
+    return {"status": status, "stage": stage, "condition": condition, "message": message,
+            "log": log_file}
+
+
+def failure_of(document: Mapping[str, Any] | str | Path) -> dict[str, Any] | None:
+    """The status document if ``document`` (a parsed result or a JSON file) says its job failed
+    or was skipped (:func:`status_document`, or a ``params.json`` of a condition that could not
+    be identified); None for a result."""
+    if not isinstance(document, Mapping):
+        path = Path(document)
+        if path.suffix != ".json" or not path.is_file():
+            return None
+        try:
+            document = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+        if not isinstance(document, Mapping):
+            return None
+    if document.get("status") in (FAILED, SKIPPED):
+        return dict(document)
+    return None
+
+
+def write_status_outputs(outputs: Iterable[str | Path], record: Mapping[str, Any]) -> None:
+    """Write every output of a job as a status placeholder (module docstring)."""
+    for out in outputs:
+        path = Path(out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.suffix == ".json":
+            path.write_text(json.dumps(record, indent=1) + "\n")
+        elif path.suffix == ".csv":
+            keys = ("status", "stage", "message", "log")
+            cells = ['"' + str(record.get(k) or "").replace('"', '""') + '"' for k in keys]
+            path.write_text(",".join(keys) + "\n" + ",".join(cells) + "\n")
+        elif path.suffix == ".png":
+            path.write_bytes(_BLANK_PNG)
+        else:
+            path.write_text(f"{record['status']}: {record['message']}\n")
+
+
+def run_condition_job(work: Callable[[], Any], *, stage: str, outputs: Iterable[str | Path],
+                      log_file: str | None, condition: str | None,
+                      upstream: Iterable[str | Path] = ()) -> dict[str, Any] | None:
+    """Run one condition's ``work`` unless an ``upstream`` result failed; on failure write the
+    outputs as placeholders instead of raising (module docstring).
+
+    Returns None when ``work`` ran, else the status document written.
+    """
+    outputs = [str(o) for o in outputs]
+    for path in upstream:
+        failed = failure_of(path)
+        if failed is not None:
+            record = status_document(
+                SKIPPED, stage, f"not run: the {failed.get('stage') or 'upstream'} stage "
+                f"{failed.get('status', FAILED)} for this condition: {failed.get('message')}",
+                failed.get("log"), condition)
+            log.warning("%s", record["message"])
+            write_status_outputs(outputs, record)
+            return record
+    try:
+        work()
+    except Exception as err:  # noqa: BLE001 - isolate any failure of this condition's work
+        log.error("%s failed for %s:\n%s", stage, condition, traceback.format_exc())
+        record = status_document(FAILED, stage, f"{type(err).__name__}: {err}", log_file,
+                                 condition)
+        write_status_outputs(outputs, record)
+        return record
+    return None
+
+
+def split_failed(paths: Iterable[str | Path]) -> tuple[list[str], dict[str, dict[str, Any]]]:
+    """The result files of per-condition jobs, split into results and failures (by condition:
+    the name of the file's folder)."""
+    ok, failed = [], {}
+    for path in paths:
+        record = failure_of(path)
+        if record is None:
+            ok.append(str(path))
+        else:
+            failed[Path(path).parent.name] = record
+    return ok, failed

@@ -79,19 +79,19 @@ rule continue_variant:
 
 rule continue_orbits_condition:
     input:
-        model="results/{condition}/params.json",
+        model="results/conditions/{condition}/params.json",
         sources=package_sources("continuation"),
     output:
-        table="results/{condition}/continuation.csv",
-        points="results/{condition}/points.json",
+        table="results/conditions/{condition}/continuation.csv",
+        points="results/conditions/{condition}/points.json",
         figure=report(
-            "results/{condition}/figures/bifurcation.png",
+            "results/conditions/{condition}/figures/bifurcation.png",
             category="Continuation",
             subcategory="Identified models",
             labels={"condition": "{condition}", "figure": "bifurcation diagram"},
         ),
     log:
-        "logs/{condition}/continue_orbits_condition.log",
+        "logs/conditions/{condition}/continue_orbits_condition.log",
     benchmark:
         "benchmarks/out/continue_orbits_condition/{condition}.tsv"
     threads: 1
@@ -120,9 +120,9 @@ rule build_continuation_section:
         variant_points=expand(
             "results/continuation/variants/{variant}/points.json", variant=list(VARIANTS)
         ),
-        condition_tables=valid_condition_outputs("results/{condition}/continuation.csv"),
-        condition_points=valid_condition_outputs("results/{condition}/points.json"),
-        experiments=valid_condition_outputs("results/{condition}/experiment.csv"),
+        condition_tables=valid_condition_outputs("results/conditions/{condition}/continuation.csv"),
+        condition_points=valid_condition_outputs("results/conditions/{condition}/points.json"),
+        experiments=valid_condition_outputs("results/conditions/{condition}/experiment.csv"),
         sources=package_sources("continuation", "report"),
     output:
         section="results/report/sections/continuation.json",

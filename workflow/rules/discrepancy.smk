@@ -6,37 +6,37 @@ REPORT_SECTIONS.append("discrepancy")
 
 rule diagnose_discrepancy:
     input:
-        record="results/{condition}/ingest.json",
+        record="results/conditions/{condition}/ingest.json",
         files=condition_files,
-        model="results/{condition}/params.json",
-        experiment="results/{condition}/experiment.csv",
-        experiment_summary="results/{condition}/experiment_summary.json",
-        points="results/{condition}/points.json",
-        continuation="results/{condition}/continuation.csv",
+        model="results/conditions/{condition}/params.json",
+        experiment="results/conditions/{condition}/experiment.csv",
+        experiment_summary="results/conditions/{condition}/experiment_summary.json",
+        points="results/conditions/{condition}/points.json",
+        continuation="results/conditions/{condition}/continuation.csv",
         sources=package_sources("discrepancy"),
     output:
-        document="results/{condition}/discrepancy.json",
-        extended="results/{condition}/extended/continuation.csv",
+        document="results/conditions/{condition}/discrepancy.json",
+        extended="results/conditions/{condition}/extended/continuation.csv",
         evidence=report(
-            "results/{condition}/figures/discrepancy_evidence.png",
+            "results/conditions/{condition}/figures/discrepancy_evidence.png",
             category="Discrepancy",
             subcategory="{condition}",
             labels={"condition": "{condition}", "figure": "evidence"},
         ),
         diagram=report(
-            "results/{condition}/figures/discrepancy_diagram.png",
+            "results/conditions/{condition}/figures/discrepancy_diagram.png",
             category="Discrepancy",
             subcategory="{condition}",
             labels={"condition": "{condition}", "figure": "before and after"},
         ),
         timeseries=report(
-            "results/{condition}/figures/discrepancy_timeseries.png",
+            "results/conditions/{condition}/figures/discrepancy_timeseries.png",
             category="Discrepancy",
             subcategory="{condition}",
             labels={"condition": "{condition}", "figure": "time series"},
         ),
     log:
-        "logs/{condition}/diagnose_discrepancy.log",
+        "logs/conditions/{condition}/diagnose_discrepancy.log",
     benchmark:
         "benchmarks/out/diagnose_discrepancy/{condition}.tsv"
     threads: 1
@@ -53,11 +53,11 @@ rule diagnose_discrepancy:
 
 rule build_discrepancy_section:
     input:
-        documents=valid_condition_outputs("results/{condition}/discrepancy.json"),
-        evidence=valid_condition_outputs("results/{condition}/figures/discrepancy_evidence.png"),
-        diagrams=valid_condition_outputs("results/{condition}/figures/discrepancy_diagram.png"),
+        documents=valid_condition_outputs("results/conditions/{condition}/discrepancy.json"),
+        evidence=valid_condition_outputs("results/conditions/{condition}/figures/discrepancy_evidence.png"),
+        diagrams=valid_condition_outputs("results/conditions/{condition}/figures/discrepancy_diagram.png"),
         timeseries=valid_condition_outputs(
-            "results/{condition}/figures/discrepancy_timeseries.png"
+            "results/conditions/{condition}/figures/discrepancy_timeseries.png"
         ),
         sources=package_sources("discrepancy", "report"),
     output:

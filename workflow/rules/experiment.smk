@@ -6,35 +6,35 @@ REPORT_SECTIONS.append("experiment")
 
 rule analyse_steady_states:
     input:
-        record="results/{condition}/ingest.json",
+        record="results/conditions/{condition}/ingest.json",
         files=condition_files,
         sources=package_sources("experiment"),
     output:
-        table="results/{condition}/experiment.csv",
-        summary="results/{condition}/experiment_summary.json",
+        table="results/conditions/{condition}/experiment.csv",
+        summary="results/conditions/{condition}/experiment_summary.json",
         diagram=report(
-            "results/{condition}/figures/experiment_diagram.png",
+            "results/conditions/{condition}/figures/experiment_diagram.png",
             caption="../report/experiment_diagram.rst",
             category="Experiment",
             subcategory="{condition}",
             labels={"condition": "{condition}", "figure": "bifurcation diagram"},
         ),
         period=report(
-            "results/{condition}/figures/experiment_period.png",
+            "results/conditions/{condition}/figures/experiment_period.png",
             caption="../report/experiment_period.rst",
             category="Experiment",
             subcategory="{condition}",
             labels={"condition": "{condition}", "figure": "period"},
         ),
         timeseries=report(
-            "results/{condition}/figures/experiment_timeseries.png",
+            "results/conditions/{condition}/figures/experiment_timeseries.png",
             caption="../report/experiment_timeseries.rst",
             category="Experiment",
             subcategory="{condition}",
             labels={"condition": "{condition}", "figure": "time series"},
         ),
     log:
-        "logs/{condition}/analyse_steady_states.log",
+        "logs/conditions/{condition}/analyse_steady_states.log",
     benchmark:
         "benchmarks/out/analyse_steady_states/{condition}.tsv"
     threads: 1
@@ -51,12 +51,12 @@ rule analyse_steady_states:
 
 rule build_experiment_section:
     input:
-        tables=valid_condition_outputs("results/{condition}/experiment.csv"),
-        summaries=valid_condition_outputs("results/{condition}/experiment_summary.json"),
-        diagrams=valid_condition_outputs("results/{condition}/figures/experiment_diagram.png"),
-        periods=valid_condition_outputs("results/{condition}/figures/experiment_period.png"),
+        tables=valid_condition_outputs("results/conditions/{condition}/experiment.csv"),
+        summaries=valid_condition_outputs("results/conditions/{condition}/experiment_summary.json"),
+        diagrams=valid_condition_outputs("results/conditions/{condition}/figures/experiment_diagram.png"),
+        periods=valid_condition_outputs("results/conditions/{condition}/figures/experiment_period.png"),
         timeseries=valid_condition_outputs(
-            "results/{condition}/figures/experiment_timeseries.png"
+            "results/conditions/{condition}/figures/experiment_timeseries.png"
         ),
         sources=package_sources("experiment", "report"),
     output:

@@ -34,12 +34,12 @@ rule write_identified_model:
         samples="results/identification/friction_samples.csv",
         sources=package_sources("identify", "thresholds", "plotting"),
     output:
-        params="results/{condition}/params.json",
-        friction_fit="results/{condition}/friction_fit.csv",
-        thresholds="results/{condition}/thresholds.json",
-        figure="results/{condition}/figures/friction_fit.png",
+        params="results/conditions/{condition}/params.json",
+        friction_fit="results/conditions/{condition}/friction_fit.csv",
+        thresholds="results/conditions/{condition}/thresholds.json",
+        figure="results/conditions/{condition}/figures/friction_fit.png",
     log:
-        "logs/{condition}/write_identified_model.log",
+        "logs/conditions/{condition}/write_identified_model.log",
     threads: 1
     resources:
         mem_mb=1000,
@@ -50,8 +50,8 @@ rule write_identified_model:
 
 rule build_identification_section:
     input:
-        params=valid_condition_outputs("results/{condition}/params.json"),
-        figures=valid_condition_outputs("results/{condition}/figures/friction_fit.png"),
+        params=valid_condition_outputs("results/conditions/{condition}/params.json"),
+        figures=valid_condition_outputs("results/conditions/{condition}/figures/friction_fit.png"),
         sources=package_sources("report", "plotting"),
     output:
         section="results/report/sections/identification.json",

@@ -10,9 +10,9 @@ checkpoint ingest_condition:
         files=condition_files,
         sources=package_sources("logs", "workflow"),
     output:
-        record="results/{condition}/ingest.json",
+        record="results/conditions/{condition}/ingest.json",
     log:
-        "logs/{condition}/ingest_condition.log",
+        "logs/conditions/{condition}/ingest_condition.log",
     benchmark:
         "benchmarks/out/ingest_condition/{condition}.tsv"
     threads: 1
@@ -29,7 +29,7 @@ checkpoint ingest_condition:
 
 rule build_data_section:
     input:
-        records=expand("results/{condition}/ingest.json", condition=CONDITIONS),
+        records=expand("results/conditions/{condition}/ingest.json", condition=CONDITIONS),
         sources=package_sources("report"),
     output:
         section="results/report/sections/data.json",

@@ -73,12 +73,12 @@ rule build_model_section:
 rule summarise_conditions:
     input:
         records=valid_ingest_records,
-        params=valid_condition_outputs("results/{condition}/params.json"),
-        thresholds=valid_condition_outputs("results/{condition}/thresholds.json"),
-        points=valid_condition_outputs("results/{condition}/points.json"),
-        experiments=valid_condition_outputs("results/{condition}/experiment_summary.json"),
+        params=valid_condition_outputs("results/conditions/{condition}/params.json"),
+        thresholds=valid_condition_outputs("results/conditions/{condition}/thresholds.json"),
+        points=valid_condition_outputs("results/conditions/{condition}/points.json"),
+        experiments=valid_condition_outputs("results/conditions/{condition}/experiment_summary.json"),
         discrepancy=(
-            valid_condition_outputs("results/{condition}/discrepancy.json")
+            valid_condition_outputs("results/conditions/{condition}/discrepancy.json")
             if DISCREPANCY
             else []
         ),
@@ -105,7 +105,7 @@ rule build_summary_section:
     input:
         summary="results/summary.csv",
         discrepancy=(
-            valid_condition_outputs("results/{condition}/discrepancy.json")
+            valid_condition_outputs("results/conditions/{condition}/discrepancy.json")
             if DISCREPANCY
             else []
         ),
@@ -127,10 +127,10 @@ rule build_summary_section:
 rule build_comparison_section:
     input:
         summary="results/summary.csv",
-        params=valid_condition_outputs("results/{condition}/params.json"),
-        points=valid_condition_outputs("results/{condition}/points.json"),
-        tables=valid_condition_outputs("results/{condition}/continuation.csv"),
-        experiments=valid_condition_outputs("results/{condition}/experiment.csv"),
+        params=valid_condition_outputs("results/conditions/{condition}/params.json"),
+        points=valid_condition_outputs("results/conditions/{condition}/points.json"),
+        tables=valid_condition_outputs("results/conditions/{condition}/continuation.csv"),
+        experiments=valid_condition_outputs("results/conditions/{condition}/experiment.csv"),
         samples="results/identification/friction_samples.csv",
         sources=package_sources("summary"),
     output:
@@ -165,7 +165,7 @@ BENCHMARK_WILDCARDS = {
 
 rule build_provenance_section:
     input:
-        records=expand("results/{condition}/ingest.json", condition=CONDITIONS),
+        records=expand("results/conditions/{condition}/ingest.json", condition=CONDITIONS),
         files=[f for name in CONDITIONS for f in files_of_condition(name)],
         # Every other section: this one is made last, when every benchmark file is written.
         sections=[

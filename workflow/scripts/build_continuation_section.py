@@ -17,7 +17,7 @@ diagrams = {n: load_diagram(Path(p).parent) for n, p in zip(par.parameter_sets, 
                                                              strict=True)}
 variants = {n: load_diagram(Path(p).parent) for n, p in zip(par.variants, inp.variant_points,
                                                              strict=True)}
-# Identified models per condition (results/<condition>/points.json), with the experiment.
+# Identified models per condition (results/conditions/<condition>/points.json), with the experiment.
 conditions = {Path(p).parent.name: (*load_diagram(Path(p).parent), pd.read_csv(e))
               for p, e in zip(getattr(inp, "condition_points", []),
                               getattr(inp, "experiments", []), strict=True)}

@@ -14,7 +14,7 @@ setup_logging(snakemake.log[0])
 
 wildcards = dict(snakemake.wildcards.items())
 name = wildcards.get("variant") or wildcards.get("parameter_set") or wildcards["condition"]
-# An identified model is an input file (results/<condition>/params.json), a set a config spec.
+# An identified model is an input file (results/conditions/<condition>/params.json), a set a config spec.
 spec = getattr(snakemake.input, "model", None) or snakemake.params.spec
 overrides = snakemake.params.overrides
 logging.info("parameter set %r: spec %r, friction overrides %r", name, spec, overrides)

@@ -1,6 +1,6 @@
 # `snakemake` is defined by Snakemake's script preamble.
 # ruff: noqa: F821
-"""Validate one condition folder -> results/<condition>/ingest.json."""
+"""Validate one condition folder -> results/conditions/<condition>/ingest.json."""
 
 import json
 from pathlib import Path
