@@ -27,3 +27,12 @@ rule all:
     default_target: True
     input:
         "reports/report.html",
+
+
+onsuccess:
+    # Said at the end of the run too, not only in the report: nothing was analysed.
+    if not valid_conditions():
+        print(
+            f"No valid condition in {RAW}: only the configured parameter sets were analysed. "
+            "reports/report.html says why (section 'Measured data')."
+        )

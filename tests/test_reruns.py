@@ -225,8 +225,10 @@ def test_config_raw_points_the_workflow_at_another_folder(e2e_run, tmp_path):
     assert job("ingest_condition", NEW_CONDITION) in jobs
     assert not any(SMALL_CONDITION in name for name in jobs), jobs
     # The data really come from there, and nothing was edited to get it.
-    run_targets(workdir, f"results/conditions/{NEW_CONDITION}/ingest.json", "--config", "raw=elsewhere/raw")
-    record = json.loads((workdir / "results" / "conditions" / NEW_CONDITION / "ingest.json").read_text())
+    run_targets(workdir, f"results/conditions/{NEW_CONDITION}/ingest.json", "--config",
+                "raw=elsewhere/raw")
+    record = json.loads(
+        (workdir / "results" / "conditions" / NEW_CONDITION / "ingest.json").read_text())
     assert record["valid"] and record["folder"] == f"elsewhere/raw/{NEW_CONDITION}"
     assert (workdir / "config" / "config.yaml").read_bytes() == config_file
     # Without the override the workflow is back on data/raw, where nothing changed.

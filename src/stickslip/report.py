@@ -702,6 +702,29 @@ def write_report(
 
 
 # -- stage sections ----------------------------------------------------------------------------
+def failure_text(record: Mapping[str, Any]) -> str:
+    """One sentence for a job that failed or was skipped
+    (:func:`stickslip.workflow.status_document`)."""
+    stage, status = record.get("stage") or "this", record.get("status", "failed")
+    text = f"The {stage} stage {status} for this condition: {record.get('message', '')}"
+    return text + (f" (log: {record['log']})" if record.get("log") else "")
+
+
+def with_failures(section: Section, failures: Mapping[str, Mapping[str, Any]],
+                  anchor_prefix: str) -> Section:
+    """``section`` plus one subsection per condition whose job failed or was skipped, saying
+    what failed and why, and where its log is."""
+    if not failures:
+        return section
+    notice = paragraph(f"Not shown for {len(failures)} condition(s), whose results are "
+                       f"missing: {', '.join(failures)} (see below).")
+    subs = tuple(Section(title=f"Condition: {name}", anchor=f"{anchor_prefix}-{slug(name)}",
+                         blocks=(paragraph(failure_text(record)),))
+                 for name, record in failures.items())
+    return Section(title=section.title, anchor=section.anchor,
+                   blocks=(*section.blocks, notice), subsections=(*section.subsections, *subs))
+
+
 def data_section(records: Sequence[Mapping[str, Any]], raw_dir: str = "data/raw") -> Section:
     """The "Measured data" section: the conditions and runs the loader found (or rejected).
 
@@ -776,7 +799,10 @@ def identification_section(documents: Mapping[str, Mapping[str, Any]],
         "Parameters of model (1)-(4) identified from each condition's logs by nonlinear least "
         "squares: a weak-form equation-error fit (no differentiated encoder signals), refined by "
         "multiple shooting of the exact simulator over the slip phases (stickslip.identify). "
-        "Parameters marked shared are estimated jointly from all conditions. Standard errors "
+        "Parameters marked shared are estimated jointly from all conditions that may share "
+        "them (a condition whose drive-side estimates disagree with the others' is "
+        "quarantined and identified alone); a parameter the data do not determine is held at "
+        "a documented value and marked undetermined, without a standard error. Standard errors "
         "are the larger of the Jacobian estimate and a block bootstrap over slip phases; "
         "intervals are value ± 1.96 standard errors.")]
     summary = pd.DataFrame([
@@ -799,14 +825,26 @@ def identification_section(documents: Mapping[str, Mapping[str, Any]],
                 "parameter": key, "value": entry["value"], "unit": entry["unit"],
                 "standard error": entry.get("standard_error"),
                 "95 % interval": (f"[{entry['ci95'][0]:.5g}, {entry['ci95'][1]:.5g}]"
-                                  if "ci95" in entry else None),
+                                  if entry.get("ci95") else None),
                 "status": entry.get("status", ""),
                 "SE Jacobian": entry.get("standard_error_jacobian"),
                 "SE bootstrap": entry.get("standard_error_bootstrap"),
             })
         stats = pd.DataFrame([{"statistic": k, "value": v}
                               for k, v in doc["statistics"].items()])
-        sub_blocks = [html_table(pd.DataFrame(rows), caption="Identified parameters")]
+        sub_blocks = []
+        if doc.get("estimated"):
+            sub_blocks.append(paragraph(
+                f"Estimated {doc['estimated']}"
+                + (f": {doc['quarantine_reason']}." if doc.get("quarantine_reason") else ".")))
+        sub_blocks.append(html_table(pd.DataFrame(rows), caption="Identified parameters"))
+        if doc.get("undetermined"):
+            held = pd.DataFrame([{"parameter": key, "held at": doc["parameters"][key]["value"],
+                                  "because": doc["parameters"][key].get("held_at", ""),
+                                  "why not determined": why}
+                                 for key, why in doc["undetermined"].items()])
+            sub_blocks.append(html_table(held, caption="Not determined by the data: held, not "
+                                         "estimated (no standard error)"))
         if doc["warnings"]:
             sub_blocks.append(html_table(pd.DataFrame({"warning": doc["warnings"]}),
                                          caption="Warnings"))

@@ -126,6 +126,8 @@ def summary_table(summary: pd.DataFrame) -> pd.DataFrame:
                       "E model [V]": _g(_number(row["E_model_V"])),
                       "E experiment [V]": bracket_text(row),
                       "verdict": verdict_labels(row["verdict"])})
+        if row.get("failures"):
+            shown["verdict"] = (shown["verdict"] or "") + f" [{row['failures']}]"
         rows.append(shown)
     return pd.DataFrame(rows)
 
@@ -222,8 +224,9 @@ def load_compared(params: Sequence[str | Path], points: Sequence[str | Path],
                   experiments: Sequence[str | Path], order: Sequence[str] | None = None
                   ) -> dict[str, ComparedCondition]:
     """The :class:`ComparedCondition` of the conditions whose files are given (paths
-    ``results/conditions/<condition>/{params.json, points.json, experiment.csv}``), in ``order`` (the
-    conditions' names, e.g. those of the summary) or else in the order of ``params``."""
+    ``results/conditions/<condition>/{params.json, points.json, experiment.csv}``), in
+    ``order`` (the conditions' names, e.g. those of the summary) or else in the order of
+    ``params``."""
     models = {Path(p).parent.name: Parameters.from_dict(json.loads(Path(p).read_text()),
                                                         name=Path(p).parent.name)
               for p in params}

@@ -39,6 +39,10 @@ time per stage, file checksums, the software versions and the git commit.
     ``verdict``
         The verdict of the discrepancy stage (``discrepancy.json``): its labels joined by
         ``;``, e.g. ``frictional_memory`` or ``none``; empty when not computed.
+    ``failures``
+        The stages that failed, or did not run because an earlier one failed, for this
+        condition, joined by ``;`` as ``stage: status`` (e.g. ``identification: failed``);
+        empty when every stage ran. Their cells are empty; the stage's JSON file says why.
 
 ``results/summary_history.csv``
     Append-only, in long form so that its columns never change when the summary's do:
@@ -77,12 +81,14 @@ from typing import Any
 
 import pandas as pd
 
+from .workflow import failure_of
+
 #: Columns of the summary before the parameters, and after them.
 LEADING_COLUMNS: tuple[str, ...] = (
     "data_checksum", "condition", "normal_force_N", "temperature_low_C", "temperature_high_C")
 TRAILING_COLUMNS: tuple[str, ...] = (
     "u_E_V", "u_h1_V", "u_h2_V", "E_model_V", "E_experiment_V", "E_experiment_low_V",
-    "E_experiment_high_V", "verdict")
+    "E_experiment_high_V", "verdict", "failures")
 
 #: Columns of ``summary_history.csv``.
 HISTORY_COLUMNS: tuple[str, ...] = (
@@ -101,7 +107,8 @@ DIRTY = "-dirty"
 # -- summary.csv -------------------------------------------------------------------------------
 @dataclass(frozen=True, slots=True)
 class ConditionResults:
-    """The result documents of one condition (parsed JSON files of ``results/conditions/<condition>/``).
+    """The result documents of one condition (parsed JSON files of
+    ``results/conditions/<condition>/``).
 
     ``record``: ``ingest.json``; ``params``: ``params.json``; ``thresholds``: ``thresholds.json``
     (of the identified model); ``points``: ``points.json`` (its bifurcation diagram);
@@ -163,7 +170,18 @@ def summary_row(name: str, results: ConditionResults) -> dict[str, str]:
     row = {"data_checksum": str(record["checksum"]), "condition": name,
            "normal_force_N": number_text(info["normal_force_N"]),
            "temperature_low_C": number_text(low), "temperature_high_C": number_text(high)}
-    for key, entry in results.params["parameters"].items():
+    failures: dict[str, str] = {}
+    docs = {}
+    for kind in ("params", "thresholds", "points", "experiment", "discrepancy"):
+        doc = getattr(results, kind)
+        failed = failure_of(doc) if doc is not None else None
+        if failed is not None:
+            failures.setdefault(str(failed.get("stage") or kind), str(failed["status"]))
+            doc = {}
+        docs[kind] = doc
+    results = ConditionResults(record, docs["params"], docs["thresholds"], docs["points"],
+                               docs["experiment"], results.discrepancy and docs["discrepancy"])
+    for key, entry in results.params.get("parameters", {}).items():
         if isinstance(entry, Mapping) and entry.get("ci95") is not None:
             ci_low, ci_high = entry["ci95"]
             row[key] = number_text(entry["value"])
@@ -178,7 +196,9 @@ def summary_row(name: str, results: ConditionResults) -> dict[str, str]:
         "E_experiment_V": number_text(nov.get("value")),
         "E_experiment_low_V": number_text(nov.get("lower_bound")),
         "E_experiment_high_V": number_text(nov.get("upper_bound")),
-        "verdict": verdict_text(results.discrepancy, f"results/conditions/{name}/discrepancy.json"),
+        "verdict": verdict_text(results.discrepancy or None,
+                                f"results/conditions/{name}/discrepancy.json"),
+        "failures": VERDICT_SEPARATOR.join(f"{k}: {v}" for k, v in failures.items()),
     })
     return row
 

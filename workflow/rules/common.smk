@@ -128,6 +128,14 @@ def valid_condition_outputs(pattern):
     return inputs
 
 
+def identification_samples(wildcards):
+    """The friction samples of the identification, when there is a valid condition to identify
+    (with none, the identification does not run)."""
+    if valid_conditions():
+        return ["results/identification/friction_samples.csv"]
+    return []
+
+
 def parameter_spec(wildcards):
     """The config spec of a parameter set (params of the rules that resolve it)."""
     return copy.deepcopy(config["parameter_sets"][wildcards.parameter_set])
@@ -184,7 +192,9 @@ def _package_imports(path):
 
 def package_sources(*modules, templates=False):
     """Source files of the package modules ``modules`` and of every package module they import
-    (transitively), plus ``__init__.py`` and, if ``templates``, the report templates.
+    (transitively), plus ``__init__.py``, ``workflow.py`` (every script runs through it: its
+    logging and its isolation of a condition's failure) and, if ``templates``, the report
+    templates.
 
     Without ``modules``: every ``*.py`` file of the package, and the templates.
     """
@@ -192,7 +202,7 @@ def package_sources(*modules, templates=False):
         files = set(PACKAGE_DIR.rglob("*.py"))
         templates = True
     else:
-        files, todo = set(), list(modules)
+        files, todo = set(), [*modules, "workflow"]
         while todo:
             path = _module_file(todo.pop())
             if path not in files:

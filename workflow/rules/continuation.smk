@@ -123,6 +123,9 @@ rule build_continuation_section:
         condition_tables=valid_condition_outputs("results/conditions/{condition}/continuation.csv"),
         condition_points=valid_condition_outputs("results/conditions/{condition}/points.json"),
         experiments=valid_condition_outputs("results/conditions/{condition}/experiment.csv"),
+        experiment_summaries=valid_condition_outputs(
+            "results/conditions/{condition}/experiment_summary.json"
+        ),
         sources=package_sources("continuation", "report"),
     output:
         section="results/report/sections/continuation.json",

@@ -3,6 +3,9 @@
 
 REPORT_SECTIONS.append("identification")
 
+#: The joint identification's log: a condition that could not be identified points to it.
+IDENTIFY_LOG = "logs/identification/identify_models.log"
+
 
 rule identify_models:
     input:
@@ -13,7 +16,7 @@ rule identify_models:
         joint="results/identification/joint.json",
         samples="results/identification/friction_samples.csv",
     log:
-        "logs/identification/identify_models.log",
+        IDENTIFY_LOG,
     benchmark:
         "benchmarks/out/identify_models.tsv"
     threads: 1
@@ -44,6 +47,8 @@ rule write_identified_model:
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        identify_log=IDENTIFY_LOG,
     script:
         "../scripts/write_identified_model.py"
 

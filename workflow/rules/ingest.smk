@@ -8,7 +8,7 @@ REPORT_SECTIONS.append("data")
 checkpoint ingest_condition:
     input:
         files=condition_files,
-        sources=package_sources("logs", "workflow"),
+        sources=package_sources("logs"),
     output:
         record="results/conditions/{condition}/ingest.json",
     log:

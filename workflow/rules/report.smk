@@ -131,7 +131,10 @@ rule build_comparison_section:
         points=valid_condition_outputs("results/conditions/{condition}/points.json"),
         tables=valid_condition_outputs("results/conditions/{condition}/continuation.csv"),
         experiments=valid_condition_outputs("results/conditions/{condition}/experiment.csv"),
-        samples="results/identification/friction_samples.csv",
+        experiment_summaries=valid_condition_outputs(
+            "results/conditions/{condition}/experiment_summary.json"
+        ),
+        samples=identification_samples,
         sources=package_sources("summary"),
     output:
         section="results/report/sections/comparison.json",

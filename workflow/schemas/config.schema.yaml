@@ -140,6 +140,28 @@ properties:
       poorly_determined: {type: number, exclusiveMinimum: 0, default: 0.1,
                           description: "relative standard error above which a parameter is flagged"}
       seed: {type: integer, default: 0, description: "seed of the bootstrap"}
+      defaults:
+        description: >-
+          values at which parameters the data do not determine are held (e.g. a known
+          asymmetry of the upper disc); unlisted ones are held at stickslip.identifiability's
+          documented defaults (symmetric upper-disc friction; Table 1's Stribeck shape where
+          there is no Stribeck drop)
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          J_u: {type: number}
+          k_theta: {type: number}
+          T_su: {type: number}
+          dT_su: {type: number}
+          b_u: {type: number}
+          db_u: {type: number}
+          J_A: {type: number}
+          T_sl: {type: number}
+          T_cl: {type: number}
+          omega_sl: {type: number, exclusiveMinimum: 0}
+          delta_sl: {type: number, exclusiveMinimum: 0}
+          b_l: {type: number}
 
   discrepancy:
     description: options of the diagnosis (stickslip.discrepancy.DiscrepancySettings)

@@ -7,18 +7,25 @@ import logging
 
 from stickslip.experiment import ExperimentSettings, analyse_condition, write_outputs
 from stickslip.logs import load_condition
-from stickslip.workflow import setup_logging
+from stickslip.workflow import run_condition_job, setup_logging
 
 setup_logging(snakemake.log[0])
 
-options = dict(snakemake.params.settings)
-condition = load_condition(snakemake.params.folder, snakemake.params.loader)
-result = analyse_condition(condition, ExperimentSettings.from_mapping(options))
-out = snakemake.output
-figures = {"diagram": out.diagram, "period": out.period, "timeseries": out.timeseries}
-write_outputs(result, out.table, out.summary, figures, timeseries_u_c=options["timeseries_u_c"],
-              timeseries_count=options["timeseries_count"])
-summary = result.summary
-logging.info("%s: %d runs, %d settled; no vibration above: %s V; co-existence: %s V",
-             result.condition, summary["runs"], summary["settled_runs"],
-             summary["no_vibration_above"]["value"], summary["coexistence"]["value"])
+
+def main():
+    options = dict(snakemake.params.settings)
+    condition = load_condition(snakemake.params.folder, snakemake.params.loader)
+    result = analyse_condition(condition, ExperimentSettings.from_mapping(options))
+    out = snakemake.output
+    figures = {"diagram": out.diagram, "period": out.period, "timeseries": out.timeseries}
+    write_outputs(result, out.table, out.summary, figures,
+                  timeseries_u_c=options["timeseries_u_c"],
+                  timeseries_count=options["timeseries_count"])
+    summary = result.summary
+    logging.info("%s: %d runs, %d settled; no vibration above: %s V; co-existence: %s V",
+                 result.condition, summary["runs"], summary["settled_runs"],
+                 summary["no_vibration_above"]["value"], summary["coexistence"]["value"])
+
+
+run_condition_job(main, stage="experiment", outputs=snakemake.output,
+                  log_file=snakemake.log[0], condition=snakemake.wildcards.condition)

@@ -8,7 +8,8 @@ from pathlib import Path
 import pandas as pd
 
 from stickslip.continuation import load_diagram, report_section
-from stickslip.workflow import setup_logging
+from stickslip.report import with_failures
+from stickslip.workflow import setup_logging, split_failed
 
 setup_logging(snakemake.log[0])
 
@@ -17,14 +18,20 @@ diagrams = {n: load_diagram(Path(p).parent) for n, p in zip(par.parameter_sets, 
                                                              strict=True)}
 variants = {n: load_diagram(Path(p).parent) for n, p in zip(par.variants, inp.variant_points,
                                                              strict=True)}
-# Identified models per condition (results/conditions/<condition>/points.json), with the experiment.
-conditions = {Path(p).parent.name: (*load_diagram(Path(p).parent), pd.read_csv(e))
-              for p, e in zip(getattr(inp, "condition_points", []),
-                              getattr(inp, "experiments", []), strict=True)}
+# Identified models per condition (results/conditions/<condition>/points.json), with the
+# experiment (left out where it failed); conditions whose continuation failed are listed apart.
+_, failed = split_failed(inp.condition_points)
+_, failed_experiments = split_failed(inp.experiment_summaries)
+conditions = {}
+for p, e in zip(inp.condition_points, inp.experiments, strict=True):
+    name = Path(p).parent.name
+    if name not in failed:
+        experiment = None if name in failed_experiments else pd.read_csv(e)
+        conditions[name] = (*load_diagram(Path(p).parent), experiment)
 
 section = report_section(diagrams, dict(zip(par.parameter_sets, inp.figures, strict=True)),
                          variants=variants, groups=par.groups,
                          amplitude_voltages=par.amplitude_voltages, conditions=conditions)
-section.to_json(snakemake.output.section)
+with_failures(section, failed, "continuation").to_json(snakemake.output.section)
 logging.info("wrote %s (%d sets, %d variants, %d conditions)", snakemake.output.section,
              len(diagrams), len(variants), len(conditions))

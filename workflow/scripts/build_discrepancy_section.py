@@ -7,16 +7,22 @@ import logging
 from pathlib import Path
 
 from stickslip.discrepancy import report_section
-from stickslip.workflow import setup_logging
+from stickslip.report import with_failures
+from stickslip.workflow import setup_logging, split_failed
 
 setup_logging(snakemake.log[0])
 
 inp = snakemake.input
+_, failed = split_failed(inp.documents)
 documents = {}
 for doc, *figures in zip(inp.documents, inp.evidence, inp.diagrams, inp.timeseries,
                          strict=True):
+    if Path(doc).parent.name in failed:
+        continue
     record = json.loads(Path(doc).read_text())
     documents[record["condition"]] = (
         record, dict(zip(("evidence", "diagram", "timeseries"), figures, strict=True)))
-report_section(documents).to_json(snakemake.output.section)
-logging.info("wrote %s (%d conditions)", snakemake.output.section, len(documents))
+section = with_failures(report_section(documents), failed, "discrepancy")
+section.to_json(snakemake.output.section)
+logging.info("wrote %s (%d conditions, %d failed)", snakemake.output.section, len(documents),
+             len(failed))

@@ -8,18 +8,24 @@ import logging
 from pathlib import Path
 
 from stickslip.experiment import read_table, report_section
-from stickslip.workflow import setup_logging
+from stickslip.report import with_failures
+from stickslip.workflow import setup_logging, split_failed
 
 setup_logging(snakemake.log[0])
 
 inp = snakemake.input
+_, failed = split_failed(inp.summaries)
 experiments = {}
 for table, summary, *figures in zip(inp.tables, inp.summaries, inp.diagrams, inp.periods,
                                     inp.timeseries, strict=True):
+    if Path(summary).parent.name in failed:
+        continue
     record = json.loads(Path(summary).read_text())
     experiments[record["condition"]] = {
         "table": read_table(table), "summary": record,
         "figures": dict(zip(("diagram", "period", "timeseries"), figures, strict=True)),
     }
-report_section(experiments).to_json(snakemake.output.section)
-logging.info("wrote %s (%d conditions)", snakemake.output.section, len(experiments))
+section = with_failures(report_section(experiments), failed, "experiment")
+section.to_json(snakemake.output.section)
+logging.info("wrote %s (%d conditions, %d failed)", snakemake.output.section, len(experiments),
+             len(failed))

@@ -8,20 +8,31 @@ from pathlib import Path
 
 from stickslip.continuation import run_continuation
 from stickslip.plotting import save_figure
-from stickslip.workflow import setup_logging
+from stickslip.workflow import run_condition_job, setup_logging
 
 setup_logging(snakemake.log[0])
 
 wildcards = dict(snakemake.wildcards.items())
 name = wildcards.get("variant") or wildcards.get("parameter_set") or wildcards["condition"]
-# An identified model is an input file (results/conditions/<condition>/params.json), a set a config spec.
-spec = getattr(snakemake.input, "model", None) or snakemake.params.spec
+# An identified model is an input file (results/conditions/<condition>/params.json), a set a
+# config spec.
+model = getattr(snakemake.input, "model", None)
+spec = model or snakemake.params.spec
 overrides = snakemake.params.overrides
-logging.info("parameter set %r: spec %r, friction overrides %r", name, spec, overrides)
 
-diagram, figure = run_continuation(spec, name, snakemake.params.settings, overrides=overrides)
 
-diagram.write(Path(snakemake.output.table).parent)
-save_figure(figure, snakemake.output.figure)
-logging.info("wrote %s, %s and %s", snakemake.output.table, snakemake.output.points,
-             snakemake.output.figure)
+def main():
+    logging.info("parameter set %r: spec %r, friction overrides %r", name, spec, overrides)
+    diagram, figure = run_continuation(spec, name, snakemake.params.settings,
+                                       overrides=overrides)
+    diagram.write(Path(snakemake.output.table).parent)
+    save_figure(figure, snakemake.output.figure)
+    logging.info("wrote %s, %s and %s", snakemake.output.table, snakemake.output.points,
+                 snakemake.output.figure)
+
+
+if model is None:  # a configured parameter set: its failure is the configuration's, shown
+    main()
+else:  # one condition's identified model: its failure stays its own
+    run_condition_job(main, stage="continuation", outputs=snakemake.output,
+                      log_file=snakemake.log[0], condition=name, upstream=[model])

@@ -9,16 +9,23 @@ from pathlib import Path
 
 from stickslip.continuation import load_diagram
 from stickslip.discrepancy import run_condition
-from stickslip.workflow import setup_logging
+from stickslip.workflow import run_condition_job, setup_logging
 
 setup_logging(snakemake.log[0])
-
 inp, out = snakemake.input, snakemake.output
-table, points = load_diagram(Path(inp.continuation).parent)
-result = run_condition(
-    snakemake.params.folder, snakemake.params.loader, inp.model, inp.experiment,
-    json.loads(Path(inp.experiment_summary).read_text()), table, points,
-    snakemake.params.settings, out.document, out.extended, out.evidence, out.diagram,
-    out.timeseries,
-)
-logging.info("verdict %s: %s", result.document["verdict"], result.document["summary"])
+
+
+def main():
+    table, points = load_diagram(Path(inp.continuation).parent)
+    result = run_condition(
+        snakemake.params.folder, snakemake.params.loader, inp.model, inp.experiment,
+        json.loads(Path(inp.experiment_summary).read_text()), table, points,
+        snakemake.params.settings, out.document, out.extended, out.evidence, out.diagram,
+        out.timeseries,
+    )
+    logging.info("verdict %s: %s", result.document["verdict"], result.document["summary"])
+
+
+run_condition_job(main, stage="discrepancy", outputs=out, log_file=snakemake.log[0],
+                  condition=snakemake.wildcards.condition,
+                  upstream=[inp.model, inp.experiment_summary, inp.points])
