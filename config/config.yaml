@@ -22,6 +22,13 @@ amplifier:
   u_min: -10.0           # [V]
   u_max: 10.0            # [V]
 
+# The log loader (stickslip.logs.LoaderSettings; every key optional, the others in
+# config/README.md). A condition folder that breaks a check is listed with its problems in the
+# report (docs/data-format.md, "Checks").
+loader:
+  max_file_mb: 200              # [MB] largest file of a condition folder as read (.gz: decompressed)
+  allow_external_links: false   # true: accept files that are links to outside their condition folder
+
 # Identification (stickslip.identify; every key optional, defaults shown). Parameters in
 # `shared` are estimated jointly over all valid conditions, the others per condition; with
 # `shared: []` each condition is identified on its own. `known` in each condition.yaml fixes

@@ -325,7 +325,7 @@ def test_missing_condition_yaml_and_runs_csv(folder: Path) -> None:
         ("normal_force_N: 20.5", "normal_force_N: -3", r"key 'normal_force_N': must be a positive"),
         ("normal_force_N: 20.5", "normal_force_N: 20 N", r"key 'normal_force_N'.*got '20 N'"),
         ("[25.0, 30.0]", "[25.0]", r"key 'temperature_C': must be a pair \[low, high\]"),
-        ("[25.0, 30.0]", "[30.0, 25.0]", r"key 'temperature_C': low 30.0 > high 25.0"),
+        ("[25.0, 30.0]", "[30.0, 25.0]", r"key 'temperature_C': low 30 > high 25"),
         ("id: c20N", "id: c18N", r"key 'id': is 'c18N' but the folder is named 'c20N'"),
         ("lubricant: ondina oil 68", "lubricant: 68", r"key 'lubricant': must be a non-empty"),
         ("k_m: 4.3228", "km: 4.3228", r"key 'known.km': unknown parameter 'km'; expected one of"),

@@ -16,8 +16,11 @@ The user-facing description is ``docs/data-format.md``; this module is its execu
 problem it finds in a condition and raises one :class:`LogFormatError` listing them all
 (numbered, each naming the file, the row / ``t`` value / key, what is wrong and what is
 expected), so that a user can fix a folder in one pass. Thresholds of the plausibility checks
-(gaps, wrapped angles, degrees, the final voltage, minimum length) are fields of
-:class:`LoaderSettings`, so that the workflow's config can pass them as one mapping.
+(gaps, wrapped angles, degrees, the final voltage, minimum length, the largest file, links out
+of the folder) are fields of :class:`LoaderSettings`, so that the workflow's config can pass
+them as one mapping. Whatever a file holds, the loader does not crash and its messages stay
+readable: every number through :func:`_g` (six significant digits), every quoted value through
+:func:`_shown` (cut after 60 characters).
 
 :func:`write_run_csv` and :func:`write_condition` write the format with deterministic bytes
 (fixed float formatting; gzip with ``mtime=0`` and no file name in the header), so a virtual
@@ -31,11 +34,14 @@ import dataclasses
 import gzip
 import io
 import math
+import os
 import re
 import zlib
+from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
+from decimal import Decimal
 from pathlib import Path, PurePosixPath
 from typing import Any
 
@@ -174,6 +180,21 @@ class LoaderSettings:
     check_degree_quantum : bool
         Also flag angles whose increments are multiples of 360/N degrees for an integer N while
         2 pi/N is not a whole number of counts (see ``docs/data-format.md``).
+    max_file_mb : float
+        Largest size [MB, 10^6 bytes] of a file of the condition folder as read: a log after
+        decompression (a ``.gz`` file is read only up to the limit, never whole), a plain log,
+        ``runs.csv`` or ``condition.yaml`` as stored. Default 200 MB, about four million
+        samples of four columns (over a hundred times the shipped logs): the loader holds every
+        log of a condition in memory at once, so a small ``.gz`` that expands to gigabytes is
+        rejected before it is read, with this key to raise for logs that really are that long.
+    allow_external_links : bool
+        Accept files of the condition folder that are symbolic links resolving outside it
+        (``condition.yaml``, ``runs.csv``, logs, or a linked sub-folder). Default false: such a
+        file is not part of the folder that the checksum, the reruns and the read-only promise
+        cover, and a link into another condition's folder counts one measurement in two
+        conditions. Linking the whole condition folder (``data/raw/<id> -> elsewhere/<id>``)
+        is always accepted. Set true for a store whose files are links to immutable content
+        (a git-annex or DataLad dataset).
     """
 
     u_range: tuple[float, float]
@@ -185,6 +206,8 @@ class LoaderSettings:
     omega_max_plausible: float = 100.0
     speed_window_s: float = 0.02
     check_degree_quantum: bool = True
+    max_file_mb: float = 200.0
+    allow_external_links: bool = False
 
     def __post_init__(self) -> None:
         try:
@@ -204,6 +227,7 @@ class LoaderSettings:
             "u_c_tolerance": (self.u_c_tolerance, 0.0, ">= 0"),
             "omega_max_plausible": (self.omega_max_plausible, 0.0, "> 0"),
             "speed_window_s": (self.speed_window_s, 0.0, "> 0"),
+            "max_file_mb": (self.max_file_mb, 0.0, "> 0"),
         }
         for key, (value, bound, rule) in checks.items():
             ok = isinstance(value, int | float) and not isinstance(value, bool)
@@ -219,6 +243,11 @@ class LoaderSettings:
             raise ValueError(
                 f"loader setting 'final_fraction' must be in (0, 1], got {self.final_fraction!r}"
             )
+        for key in ("check_degree_quantum", "allow_external_links"):
+            if not isinstance(getattr(self, key), bool):
+                raise ValueError(
+                    f"loader setting {key!r} must be true or false, got {getattr(self, key)!r}"
+                )
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> LoaderSettings:
@@ -436,7 +465,8 @@ def discover_conditions(raw_dir: str | Path) -> list[str]:
 
     Sorted; hidden folders (``.name``) are skipped. A folder holding only one of the two files
     is listed on purpose, so that :func:`load_condition` reports the missing one instead of the
-    condition silently vanishing from the pipeline.
+    condition silently vanishing from the pipeline; so is a broken symbolic link (a linked
+    condition folder that was moved).
     """
     raw = Path(raw_dir)
     if not raw.is_dir():
@@ -447,15 +477,73 @@ def discover_conditions(raw_dir: str | Path) -> list[str]:
     return sorted(
         p.name
         for p in raw.iterdir()
-        if p.is_dir()
-        and not p.name.startswith(".")
-        and ((p / CONDITION_FILE).is_file() or (p / MANIFEST_FILE).is_file())
+        if not p.name.startswith(".")
+        and (
+            (p.is_dir() and ((p / CONDITION_FILE).is_file() or (p / MANIFEST_FILE).is_file()))
+            or (p.is_symlink() and not p.exists())
+        )
     )
 
 
 # -- helpers for messages ------------------------------------------------------------------------
-def _g(x: float) -> str:
-    return f"{x:.6g}"
+#: Characters of a value from the user's files quoted in a message before it is cut.
+_QUOTE_LIMIT = 60
+#: Column names quoted in a message before "... (N columns)".
+_NAMES_LIMIT = 12
+
+
+def _g(x: float, signed: bool = False) -> str:
+    """Every number in a message: 6 significant digits (``%.6g``), of any size (an integer
+    beyond the float range, as YAML reads a 400-digit number, gives ``1e+400``)."""
+    spec = "+.6g" if signed else ".6g"
+    try:
+        return format(x, spec)
+    except OverflowError:
+        return format(Decimal(x).normalize(), spec)
+
+
+def _shown(value: Any) -> str:
+    """A value read from a user's file, for a message: numbers by :func:`_g`, text quoted and
+    cut after :data:`_QUOTE_LIMIT` characters, ``None`` (an empty YAML key) said so."""
+    if value is None:
+        return "nothing (the value is empty)"
+    if isinstance(value, bool):
+        return repr(value)
+    if isinstance(value, int | float):
+        return _g(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_shown(v) for v in value[:_NAMES_LIMIT]) + (
+            ", ...]" if len(value) > _NAMES_LIMIT else "]")
+    if isinstance(value, dict):
+        items = list(value.items())
+        return "{" + ", ".join(f"{_shown(k)}: {_shown(v)}" for k, v in items[:_NAMES_LIMIT]) + (
+            ", ...}" if len(items) > _NAMES_LIMIT else "}")
+    text = value if isinstance(value, str) else str(value)
+    if len(text) <= _QUOTE_LIMIT:
+        return repr(text)
+    return f"{text[:_QUOTE_LIMIT]!r}... ({len(text)} characters)"
+
+
+def _cut(text: str, limit: int = _QUOTE_LIMIT) -> str:
+    """Unquoted text for a message (a column name, an error of a parser), cut after ``limit``
+    characters."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def _separator_hint(names: Sequence[str]) -> str:
+    """A hint when a header's first field holds another separator than ','."""
+    first = names[0] if names else ""
+    if ";" in first:
+        return " (the file seems to use ';' as separator; use ',')"
+    if "\t" in first:
+        return " (the file seems to use tabs as separator; use ',')"
+    return ""
+
+
+def _names_text(names: Sequence[str]) -> str:
+    """Column names found in a header, for a message (each cut, at most _NAMES_LIMIT)."""
+    text = ", ".join(_cut(n) for n in names[:_NAMES_LIMIT])
+    return text + (f", ... ({len(names)} columns)" if len(names) > _NAMES_LIMIT else "")
 
 
 def _rows_text(rows: Sequence[int], label: Sequence[str] | None = None) -> str:
@@ -476,31 +564,248 @@ class _Collector:
         self.problems.append(Problem(str(file), where, what))
 
 
-# -- condition.yaml ------------------------------------------------------------------------------
-def _is_number(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+# -- the files of a condition folder -------------------------------------------------------------
+def _is_log_name(name: str) -> bool:
+    """A log's name: ends in .csv or .csv.gz, in any case (Windows loggers write .CSV)."""
+    return name.lower().endswith(LOG_SUFFIXES)
 
 
-def _read_info(folder: Path, out: _Collector) -> ConditionInfo | None:
-    path = folder / CONDITION_FILE
+def _is_gzip_name(name: str) -> bool:
+    return name.lower().endswith(".gz")
+
+
+#: How :func:`_locate` starts to say that a file is missing.
+_MISSING = "does not exist"
+_LINK_FIX = (
+    "copy the file into the folder (cp --dereference), or link the whole condition folder "
+    "instead (data/raw/<condition> -> elsewhere/<condition> is accepted), or set "
+    "loader.allow_external_links: true if the target never changes (a git-annex or DataLad "
+    "dataset)"
+)
+
+
+def _locate(folder: Path, root: Path, rel: str, s: LoaderSettings) -> tuple[str, str] | None:
+    """``None`` when ``folder/rel`` is a regular file inside the condition folder, else
+    ``(what is wrong, what to do)``.
+
+    ``root`` is the resolved condition folder. Names must match in case on every file system
+    (so that a folder that loads on macOS loads on Linux): each component of ``rel`` is looked
+    up in its parent's listing. A file that resolves outside ``root`` (a symbolic link, or one
+    inside a linked sub-folder) is refused unless ``allow_external_links``.
+    """
+    parent = folder
+    for part in PurePosixPath(rel).parts:
+        try:
+            names = os.listdir(parent)
+        except OSError:
+            names = []
+        if part not in names:
+            same = [n for n in names if n.lower() == part.lower()]
+            if same and (parent / part).exists():  # a case-insensitive file system
+                return (
+                    f"is named {same[0]!r} on disk, not {part!r}",
+                    "names are case-sensitive (as on Linux): write the name as on disk, or "
+                    "rename the file",
+                )
+            hint = f" ({same[0]!r} does: the case differs)" if same else ""
+            return f"{_MISSING}{hint}", "expected the file at this path"
+        parent = parent / part
+    path = folder / rel
+    if path.is_symlink() and not path.exists():
+        return (
+            f"is a symbolic link to {os.readlink(path)!r}, which does not exist",
+            "expected the file at this path (repair or replace the link)",
+        )
+    if path.is_dir():
+        return "is a folder, not a file", "expected the file at this path"
     if not path.is_file():
+        return "is not a regular file (a pipe, socket or device)", "expected a file"
+    real = path.resolve()
+    if not s.allow_external_links and not real.is_relative_to(root):
+        return (
+            f"resolves to {str(real)!r}, outside the condition folder {str(root)!r} (a "
+            "symbolic link): its data would be outside what the folder's checksum and the "
+            "reruns follow, and a link into another condition counts one measurement twice",
+            _LINK_FIX,
+        )
+    return None
+
+
+class _TooLarge(Exception):
+    """A file beyond ``max_file_mb``; ``size`` is its size on disk [bytes]."""
+
+    def __init__(self, size: int, compressed: bool) -> None:
+        super().__init__(size)
+        self.size = size
+        self.compressed = compressed
+
+    def what(self, s: LoaderSettings) -> str:
+        limit = f"max_file_mb = {_g(s.max_file_mb)} MB"
+        if self.compressed:
+            size = f"decompresses to more than {limit} (it is {_g(self.size / 1e6)} MB as .gz)"
+        else:
+            size = f"is {_g(self.size / 1e6)} MB, more than {limit}"
+        return (
+            f"{size}; raise loader.max_file_mb in the config if the file really is that large "
+            "(the ingest job holds all logs of a condition in memory), or split the log into runs"
+        )
+
+
+def _read_text(path: Path, shown: str, s: LoaderSettings, out: _Collector) -> str | None:
+    """A file's text (:func:`_read_bytes`, :func:`_decode`), or None with the problem added."""
+    try:
+        data = _read_bytes(path, s)
+    except _TooLarge as err:
+        out.add(shown, None, err.what(s))
+        return None
+    except (OSError, EOFError, zlib.error) as err:
+        what = f"cannot be read: {_cut(str(err).strip(), 200)}"
+        if _is_gzip_name(path.name):
+            what = (
+                f"cannot be read as CSV (gzip): {_cut(str(err).strip() or 'truncated', 200)}; "
+                "expected a gzip-compressed CSV file (compress it again, or drop .gz from the "
+                "name of a plain text file)"
+            )
+        out.add(shown, None, what)
+        return None
+    return _decode(data, shown, out)
+
+
+def _read_bytes(path: Path, s: LoaderSettings) -> bytes:
+    """The bytes of a file, decompressed if its name ends in .gz, at most ``max_file_mb``.
+
+    A .gz file is decompressed only up to the limit (a small file can expand a
+    thousandfold); a plain one is measured before it is read. Raises :class:`_TooLarge`,
+    or ``OSError`` / ``EOFError`` / ``zlib.error`` for a corrupt gzip stream.
+    """
+    limit = int(s.max_file_mb * 1e6)
+    if _is_gzip_name(path.name):
+        with gzip.open(path, "rb") as handle:
+            data = handle.read(limit + 1)
+        if len(data) > limit:
+            raise _TooLarge(path.stat().st_size, compressed=True)
+        return data
+    size = path.stat().st_size
+    if size > limit:
+        raise _TooLarge(size, compressed=False)
+    return path.read_bytes()
+
+
+def _decode(data: bytes, shown: str, out: _Collector) -> str | None:
+    """UTF-8 text (a leading byte-order mark dropped); a problem naming the line if not."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        seen = err.object  # without a byte-order mark: err.start counts from there
+        line = seen.count(b"\n", 0, err.start) + 1
         out.add(
-            path,
-            None,
-            f"missing; every condition folder needs a {CONDITION_FILE} with keys "
-            f"{', '.join(REQUIRED_KEYS)} (and optional notes)",
+            shown,
+            f"line {line}",
+            f"byte 0x{seen[err.start]:02X} is not UTF-8 text ({err.reason}); every file of "
+            "the format is UTF-8: save it as UTF-8 (from Latin-1: iconv -f latin1 -t utf-8)",
         )
         return None
+
+
+# -- condition.yaml ------------------------------------------------------------------------------
+def _is_number(x: Any) -> bool:
+    """A plain finite number (an integer beyond the float range is not)."""
+    if not isinstance(x, int | float) or isinstance(x, bool):
+        return False
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        return math.isfinite(x)
+    except OverflowError:
+        return False
+
+
+class _YamlLoader(yaml.SafeLoader):
+    """Safe YAML that records keys given twice in one mapping (``duplicates``: key, first
+    line, second line), which PyYAML would resolve silently by keeping the last value."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self.duplicates: list[tuple[Any, int, int]] = []
+
+    def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
+        try:
+            return super().construct_object(node, deep=deep)
+        except ValueError as err:  # a date such as 2006-13-45, an integer of 5000 digits
+            reason = str(err).split(";")[0]
+            raise yaml.constructor.ConstructorError(
+                None,
+                None,
+                f"{_cut(reason, 100)}: {_shown(node.value)}; quote the value if it is text",
+                node.start_mark,
+            ) from None
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # keys merged in with <<: may be overridden, on purpose
+            key = self.construct_object(key_node, deep=True)
+            line = key_node.start_mark.line + 1
+            try:
+                if key in seen:
+                    self.duplicates.append((key, seen[key], line))
+                else:
+                    seen[key] = line
+            except TypeError:
+                continue  # an unhashable key: the base class reports it
+        return super().construct_mapping(node, deep=deep)
+
+
+#: What :func:`_load_yaml` returns for a file that is not YAML.
+_NOT_YAML = object()
+
+
+def _load_yaml(text: str, path: Path, out: _Collector) -> Any:
+    """YAML ``text`` parsed (:data:`_NOT_YAML` if it cannot be); problems added: the syntax,
+    and every key given twice."""
+    loader = _YamlLoader(text)
+    try:
+        data = loader.get_single_data()
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else None
         problem = getattr(err, "problem", None) or str(err)
-        out.add(path, where, f"is not valid YAML ({problem})")
+        out.add(path, where, f"is not valid YAML ({_cut(problem, 200)})")
+        return _NOT_YAML
+    finally:
+        loader.dispose()
+    for key, first, again in loader.duplicates:
+        out.add(
+            path,
+            f"line {again}",
+            f"key {_shown(key)} is given twice (first at line {first}); YAML would keep the "
+            "last value without a word: delete the one that is wrong",
+        )
+    return data
+
+
+def _read_info(
+    folder: Path, root: Path, s: LoaderSettings, out: _Collector
+) -> ConditionInfo | None:
+    path = folder / CONDITION_FILE
+    wrong = _locate(folder, root, CONDITION_FILE, s)
+    if wrong is not None and wrong[0].startswith(_MISSING):
+        out.add(
+            path,
+            None,
+            f"missing{wrong[0].removeprefix(_MISSING)}; every condition folder needs a "
+            f"{CONDITION_FILE} with keys "
+            f"{', '.join(REQUIRED_KEYS)} (and optional notes)",
+        )
         return None
-    except UnicodeDecodeError as err:
-        out.add(path, None, f"is not UTF-8 text ({err.reason} at byte {err.start})")
+    if wrong is not None:
+        out.add(path, None, f"{wrong[0]}; {wrong[1]}")
+        return None
+    text = _read_text(path, str(path), s, out)
+    if text is None:
+        return None
+    n_before = len(out.problems)
+    data = _load_yaml(text, path, out)
+    if data is _NOT_YAML:
         return None
     if data is None:
         out.add(
@@ -514,7 +819,6 @@ def _read_info(folder: Path, out: _Collector) -> ConditionInfo | None:
             f"must be a YAML mapping of keys {', '.join(REQUIRED_KEYS)}, got {type(data).__name__}",
         )
         return None
-    n_before = len(out.problems)
     for key in REQUIRED_KEYS:
         if key not in data:
             out.add(
@@ -523,24 +827,27 @@ def _read_info(folder: Path, out: _Collector) -> ConditionInfo | None:
 
     cid = data.get("id")
     if "id" in data:
-        if not isinstance(cid, str):
+        if cid is None:
+            out.add(path, "key 'id'", f"is empty; expected the folder's name, id: {folder.name}")
+        elif not isinstance(cid, str):
             out.add(
                 path,
                 "key 'id'",
-                f"must be a string (quote it, id: '{cid}'), got {type(cid).__name__} {cid!r}",
+                f"must be a string (quote it, id: '{folder.name}'), got {type(cid).__name__} "
+                f"{_shown(cid)}",
             )
         elif cid != folder.name:
             out.add(
                 path,
                 "key 'id'",
-                f"is {cid!r} but the folder is named {folder.name!r}; they "
+                f"is {_shown(cid)} but the folder is named {folder.name!r}; they "
                 "must be equal (rename the folder or change id)",
             )
         elif not _ID_PATTERN.match(cid):
             out.add(
                 path,
                 "key 'id'",
-                f"{cid!r} may contain only letters, digits, '_', '.', '-' "
+                f"{_shown(cid)} may contain only letters, digits, '_', '.', '-' "
                 "and must start with a letter or digit (it names output paths)",
             )
 
@@ -549,7 +856,7 @@ def _read_info(folder: Path, out: _Collector) -> ConditionInfo | None:
         out.add(
             path,
             "key 'normal_force_N'",
-            f"must be a positive number (the brake's normal force in N), got {force!r}",
+            f"must be a positive number (the brake's normal force in N), got {_shown(force)}",
         )
 
     temp = data.get("temperature_C")
@@ -559,16 +866,18 @@ def _read_info(folder: Path, out: _Collector) -> ConditionInfo | None:
                 path,
                 "key 'temperature_C'",
                 f"must be a pair [low, high] of numbers in degC "
-                f"(write [20, 20] for a single value), got {temp!r}",
+                f"(write [20, 20] for a single value), got {_shown(temp)}",
             )
         elif temp[0] > temp[1]:
             out.add(
                 path,
                 "key 'temperature_C'",
-                f"low {temp[0]} > high {temp[1]}; expected [low, high] with low <= high",
+                f"low {_g(temp[0])} > high {_g(temp[1])}; expected [low, high] with low <= high",
             )
         elif temp[0] <= -273.15:
-            out.add(path, "key 'temperature_C'", f"{temp!r} is below absolute zero; expected degC")
+            out.add(
+                path, "key 'temperature_C'", f"{_shown(temp)} is below absolute zero; expected degC"
+            )
 
     lub = data.get("lubricant")
     if "lubricant" in data and not (isinstance(lub, str) and lub.strip()):
@@ -576,7 +885,7 @@ def _read_info(folder: Path, out: _Collector) -> ConditionInfo | None:
             path,
             "key 'lubricant'",
             f"must be a non-empty string (e.g. 'ondina oil 68', or "
-            f"'none' for a dry contact), got {lub!r}",
+            f"'none' for a dry contact), got {_shown(lub)}",
         )
 
     known = data.get("known")
@@ -607,21 +916,22 @@ def _read_info(folder: Path, out: _Collector) -> ConditionInfo | None:
 def _check_known(path: Path, known: Any, out: _Collector) -> None:
     names = ", ".join(UNITS)
     if not isinstance(known, dict):
+        got = _shown(known) if known is None else f"{type(known).__name__} {_shown(known)}"
         out.add(
             path,
             "key 'known'",
-            f"must be a mapping of parameter name to number (e.g. "
-            f"known: {{k_m: 4.3228}}), got {type(known).__name__} {known!r}",
+            f"must be a mapping of parameter name to number (e.g. known: {{k_m: 4.3228}}), "
+            f"got {got}",
         )
         return
     for key, value in known.items():
-        where = f"key 'known.{key}'"
+        where = f"key 'known.{_cut(str(key))}'"
         if key not in UNITS:
-            out.add(path, where, f"unknown parameter {key!r}; expected one of: {names}")
+            out.add(path, where, f"unknown parameter {_shown(key)}; expected one of: {names}")
         elif not _is_number(value):
-            out.add(path, where, f"must be a finite number in {UNITS[key]}, got {value!r}")
+            out.add(path, where, f"must be a finite number in {UNITS[key]}, got {_shown(value)}")
         elif key in _POSITIVE and value <= 0:
-            out.add(path, where, f"must be > 0 [{UNITS[key]}], got {value!r}")
+            out.add(path, where, f"must be > 0 [{UNITS[key]}], got {_shown(value)}")
     if not any(k in UNITS and k not in _SCALE_FREE for k in known):
         out.add(
             path,
@@ -629,7 +939,7 @@ def _check_known(path: Path, known: Any, out: _Collector) -> None:
             "must fix at least one parameter that carries the torque "
             "scale (e.g. k_m [N m/V] from the motor's datasheet): from motion data alone, "
             "torques and inertias are identifiable only up to one common factor; got "
-            f"{known!r}",
+            f"{_shown(known)}",
         )
 
 
@@ -654,38 +964,57 @@ def _normalise_file(entry: str) -> tuple[str | None, str | None]:
     if not entry:
         return None, "file is empty; expected the log's name, e.g. run01.csv.gz"
     if "\\" in entry:
-        return None, f"file {entry!r} contains '\\'; use '/' to separate folders"
+        return None, f"file {_shown(entry)} contains '\\'; use '/' to separate folders"
     p = PurePosixPath(entry)
     if p.is_absolute() or ".." in p.parts:
         return (
             None,
-            f"file {entry!r} must be a path inside the condition folder (no '/' at "
+            f"file {_shown(entry)} must be a path inside the condition folder (no '/' at "
             "the start, no '..')",
         )
     norm = p.as_posix()
-    if not norm.endswith(LOG_SUFFIXES):
-        return None, f"file {entry!r} must end in .csv or .csv.gz"
+    if not _is_log_name(norm):
+        return None, f"file {_shown(entry)} must end in .csv or .csv.gz"
     if norm == MANIFEST_FILE:
         return None, f"file must not be {MANIFEST_FILE} itself"
     return norm, None
 
 
-def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Row] | None:
+#: Control characters (other than tab) have no place in a field of runs.csv.
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+
+
+def _read_manifest(
+    folder: Path, root: Path, s: LoaderSettings, out: _Collector
+) -> list[_Row] | None:
     path = folder / MANIFEST_FILE
-    if not path.is_file():
+    wrong = _locate(folder, root, MANIFEST_FILE, s)
+    if wrong is not None and wrong[0].startswith(_MISSING):
         out.add(
             path,
             None,
-            f"missing; every condition folder needs a {MANIFEST_FILE} with "
+            f"missing{wrong[0].removeprefix(_MISSING)}; every condition folder needs a "
+            f"{MANIFEST_FILE} with "
             f"columns {','.join(MANIFEST_COLUMNS)} (one row per run, in recorded order)",
         )
         return None
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as err:
-        out.add(path, None, f"is not UTF-8 text ({err.reason} at byte {err.start})")
+    if wrong is not None:
+        out.add(path, None, f"{wrong[0]}; {wrong[1]}")
         return None
-    lines = [r for r in csv.reader(io.StringIO(text)) if any(cell.strip() for cell in r)]
+    text = _read_text(path, str(path), s, out)
+    if text is None:
+        return None
+    reader = csv.reader(io.StringIO(text))
+    try:
+        lines = [r for r in reader if any(cell.strip() for cell in r)]
+    except csv.Error as err:
+        out.add(
+            path,
+            f"line {reader.line_num}",
+            f"cannot be read as CSV ({_cut(str(err), 200)}); expected one run per line, "
+            "fields separated by ','",
+        )
+        return None
     if not lines:
         out.add(
             path,
@@ -696,15 +1025,14 @@ def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Ro
     header = [h.strip() for h in lines[0]]
     missing = [c for c in MANIFEST_COLUMNS if c not in header]
     if missing:
-        hint = " (the file seems to use ';' as separator; use ',')" if ";" in lines[0][0] else ""
         out.add(
             path,
             "header",
-            f"missing column(s) {', '.join(missing)}; found "
-            f"{', '.join(header)}; expected {','.join(MANIFEST_COLUMNS)}[,started_at]{hint}",
+            f"missing column(s) {', '.join(missing)}; found {_names_text(header)}; expected "
+            f"{','.join(MANIFEST_COLUMNS)}[,started_at]{_separator_hint(header)}",
         )
         return None
-    dup = sorted({h for h in header if header.count(h) > 1})
+    dup = sorted(h for h, n in Counter(header).items() if n > 1)
     if dup:
         out.add(path, "header", f"duplicate column(s) {', '.join(dup)}")
         return None
@@ -725,6 +1053,16 @@ def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Ro
             rows.append(_Row(i, "", None, "", None, "", None, {}, False))
             continue
         rec = {h: c.strip() for h, c in zip(header, cells, strict=True)}
+        control = [h for h, c in rec.items() if _CONTROL.search(c)]
+        if control:
+            out.add(
+                path,
+                where,
+                f"control characters (e.g. NUL bytes) in {', '.join(map(repr, control))}; "
+                "expected plain text: the file may be damaged",
+            )
+            rows.append(_Row(i, "", None, "", None, "", None, {}, False))
+            continue
         run_id, purpose, start = rec["run"], rec["purpose"], rec["start"]
         if not run_id:
             out.add(path, where, "run is empty; expected a unique run id, e.g. r01")
@@ -732,7 +1070,7 @@ def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Ro
             out.add(
                 path,
                 where,
-                f"duplicate run id {run_id!r} (already used in row "
+                f"duplicate run id {_shown(run_id)} (already used in row "
                 f"{seen_run[run_id]}); run ids must be unique",
             )
         else:
@@ -744,7 +1082,7 @@ def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Ro
             out.add(
                 path,
                 where,
-                f"duplicate file {file!r} (already listed in row "
+                f"duplicate file {_shown(file)} (already listed in row "
                 f"{seen_file[file]}); each log belongs to one run",
             )
             file = None
@@ -752,10 +1090,14 @@ def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Ro
             seen_file[file] = i
         if purpose not in PURPOSES:
             out.add(
-                path, where, f"unknown purpose {purpose!r}; expected one of {', '.join(PURPOSES)}"
+                path,
+                where,
+                f"unknown purpose {_shown(purpose)}; expected one of {', '.join(PURPOSES)}",
             )
         if start not in STARTS:
-            out.add(path, where, f"unknown start {start!r}; expected one of {', '.join(STARTS)}")
+            out.add(
+                path, where, f"unknown start {_shown(start)}; expected one of {', '.join(STARTS)}"
+            )
         u_c: float | None = None
         if purpose == "steady_state":
             if not rec["u_c"]:
@@ -771,12 +1113,14 @@ def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Ro
                     out.add(
                         path,
                         where,
-                        f"u_c {rec['u_c']!r} is not a number; expected the "
+                        f"u_c {_shown(rec['u_c'])} is not a number; expected the "
                         "final constant voltage in V",
                     )
                 else:
                     if not math.isfinite(u_c):
-                        out.add(path, where, f"u_c is {rec['u_c']!r}; expected a finite voltage")
+                        out.add(
+                            path, where, f"u_c is {_shown(rec['u_c'])}; expected a finite voltage"
+                        )
                     elif not u_lo <= u_c <= u_hi:
                         out.add(
                             path,
@@ -788,7 +1132,7 @@ def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Ro
             out.add(
                 path,
                 where,
-                f"identification run with u_c = {rec['u_c']!r}; leave u_c "
+                f"identification run with u_c = {_shown(rec['u_c'])}; leave u_c "
                 "empty for identification runs (their voltage varies)",
             )
         started_at = rec.get("started_at") or None
@@ -799,7 +1143,7 @@ def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Ro
                 out.add(
                     path,
                     where,
-                    f"started_at {started_at!r} is not an ISO 8601 time; "
+                    f"started_at {_shown(started_at)} is not an ISO 8601 time; "
                     "expected e.g. 2006-03-14T10:22:05 (or leave it empty)",
                 )
             else:
@@ -818,7 +1162,7 @@ def _read_manifest(folder: Path, s: LoaderSettings, out: _Collector) -> list[_Ro
                         out.add(
                             path,
                             where,
-                            f"started_at {started_at} is earlier than in row "
+                            f"started_at {_cut(started_at)} is earlier than in row "
                             f"{previous_time[0]}; rows must be in the order in which the "
                             "runs were recorded",
                         )
@@ -836,7 +1180,7 @@ def _unlisted_files(folder: Path, listed: set[str]) -> list[str]:
         if any(part.startswith(".") for part in rel.parts) or not p.is_file():
             continue
         name = rel.as_posix()
-        if name == MANIFEST_FILE or not name.endswith(LOG_SUFFIXES):
+        if name == MANIFEST_FILE or not _is_log_name(name):
             continue
         if name not in listed:
             found.append(name)
@@ -844,17 +1188,49 @@ def _unlisted_files(folder: Path, listed: set[str]) -> list[str]:
 
 
 # -- a run's log ---------------------------------------------------------------------------------
-def _read_table(path: Path, *, as_text: bool) -> pd.DataFrame:
+def _header(text: str) -> list[str]:
+    """The names of a log's header (its first non-empty line), stripped, as written: pandas
+    renames a second ``theta_l`` to ``theta_l.1`` and an empty name to ``Unnamed: 4``.
+    Raises ``csv.Error`` for a line that is no CSV record (a field over 128 KiB)."""
+    for record in csv.reader(io.StringIO(text), skipinitialspace=True):
+        if record:
+            return [c.strip() for c in record]
+    return []
+
+
+def _read_table(text: str, names: Sequence[str], *, as_text: bool) -> pd.DataFrame:
+    """The log as a frame, its columns named as in the header (``names``)."""
     kwargs: dict[str, Any] = {"sep": ",", "skipinitialspace": True, "index_col": False}
     if as_text:
         kwargs.update(dtype=object, keep_default_na=False)
-    df = pd.read_csv(path, compression="gzip" if path.name.endswith(".gz") else None, **kwargs)
-    df.columns = [str(c).strip() for c in df.columns]
+    df = pd.read_csv(io.StringIO(text), **kwargs)
+    columns = [str(c).strip() for c in df.columns]
+    df.columns = list(names) if len(names) == len(columns) else columns
     return df
 
 
+#: pandas' message for a line with more fields than the header.
+_FIELDS_ERROR = re.compile(r"Expected (\d+) fields in line (\d+), saw (\d+)")
+
+
+def _parser_problem(err: Exception, shown: str, gz: bool, out: _Collector) -> None:
+    """A pandas parser error as a problem (a line with too many fields named by its line)."""
+    text = str(err).strip()
+    match = _FIELDS_ERROR.search(text)
+    if match:
+        expected, line, saw = match.groups()
+        out.add(
+            shown,
+            f"line {line}",
+            f"has {saw} fields but the header has {expected}; expected {expected} fields "
+            "separated by ',' in every line (a decimal comma? write numbers with '.')",
+        )
+        return
+    out.add(shown, None, f"cannot be read as CSV{' (gzip)' if gz else ''}: {_cut(text, 200)}")
+
+
 def _numeric_columns(
-    path: Path, df: pd.DataFrame, shown: str, out: _Collector
+    text_of_file: str, names: Sequence[str], df: pd.DataFrame, shown: str, out: _Collector
 ) -> dict[str, FloatArray] | None:
     """The required columns as float arrays; reports non-numeric, empty and non-finite cells."""
     arrays: dict[str, FloatArray] = {}
@@ -870,7 +1246,7 @@ def _numeric_columns(
         arrays[c] = arr
     if fast:
         return arrays
-    text = _read_table(path, as_text=True)
+    text = _read_table(text_of_file, names, as_text=True)
     ok = True
     for c in LOG_COLUMNS:
         cells = text[c].astype(str).str.strip()
@@ -899,8 +1275,8 @@ def _numeric_columns(
         ):
             if idx:
                 rows = [int(k) + 1 for k in idx]
-                shown_idx = idx[:_MAX_LISTED]
-                labels = [repr(cells.iloc[k]) for k in shown_idx] if kind != "empty cell" else None
+                idx5 = idx[:_MAX_LISTED]
+                labels = None if kind == "empty cell" else [_shown(cells.iloc[k]) for k in idx5]
                 out.add(
                     shown,
                     f"column {c!r}",
@@ -915,45 +1291,74 @@ def _check_log(
 ) -> tuple[dict[str, FloatArray], dict[str, FloatArray]] | None:
     """Read and check one log; returns (required columns, extra numeric channels) when clean."""
     n_before = len(out.problems)
-    try:
-        df = _read_table(path, as_text=False)
-    except pd.errors.EmptyDataError:
-        out.add(shown, None, f"is empty; expected a header {','.join(LOG_COLUMNS)} and samples")
+    gz = _is_gzip_name(path.name)
+    text = _read_text(path, shown, s, out)
+    if text is None:
         return None
-    except (pd.errors.ParserError, UnicodeDecodeError, OSError, EOFError, zlib.error) as err:
+    empty = f"is empty; expected a header {','.join(LOG_COLUMNS)} and samples"
+    try:
+        names = _header(text)
+    except csv.Error as err:
         out.add(
             shown,
-            None,
-            f"cannot be read as CSV{' (gzip)' if path.name.endswith('.gz') else ''}"
-            f": {str(err).strip()}",
+            "header",
+            f"cannot be read as CSV ({_cut(str(err), 200)}); expected a header "
+            f"{','.join(LOG_COLUMNS)}",
         )
         return None
-    missing = [c for c in LOG_COLUMNS if c not in df.columns]
+    if not names:
+        out.add(shown, None, empty)
+        return None
+    missing = [c for c in LOG_COLUMNS if c not in names]
     if missing:
-        hint = ""
-        if len(df.columns) == 1 and ";" in df.columns[0]:
-            hint = " (the file seems to use ';' as separator; use ',')"
-        elif all(_looks_numeric(c) for c in df.columns):
+        hint = _separator_hint(names)
+        if not hint and all(_looks_numeric(c) for c in names):
             hint = " (the first line must be the header)"
         out.add(
             shown,
             "header",
             f"missing column(s) {', '.join(missing)}; found "
-            f"{', '.join(map(str, df.columns))}; expected {','.join(LOG_COLUMNS)}{hint}",
+            f"{_names_text(names)}; expected {','.join(LOG_COLUMNS)}{hint}",
         )
+        return None
+    twice = {n: [i + 1 for i, m in enumerate(names) if m == n]
+             for n, k in Counter(names).items() if k > 1 and n}
+    if twice:
+        listed = "; ".join(
+            f"{_cut(n)!r} at columns {', '.join(map(str, cols[:_MAX_LISTED]))}"
+            for n, cols in list(twice.items())[:_MAX_LISTED]
+        )
+        out.add(
+            shown,
+            "header",
+            f"column name(s) given more than once: {listed}; each column must be named once "
+            "(which one holds the data is otherwise a guess): rename or delete the extra ones",
+        )
+        return None
+    try:
+        df = _read_table(text, names, as_text=False)
+    except pd.errors.EmptyDataError:
+        out.add(shown, None, empty)
+        return None
+    except pd.errors.ParserError as err:
+        _parser_problem(err, shown, gz, out)
         return None
     if len(df) == 0:
         out.add(shown, None, f"has a header but no samples; expected at least {s.min_samples}")
         return None
-    arrays = _numeric_columns(path, df, shown, out)
+    arrays = _numeric_columns(text, names, df, shown, out)
     if arrays is None:
         return None
+    # A column without a name (a trailing ',' on every line, say) is ignored: pandas would
+    # invent one ("Unnamed: 4").
     channels = {
         str(c): df[c].to_numpy(dtype=np.float64)
         for c in df.columns
-        if c not in LOG_COLUMNS and pd.api.types.is_numeric_dtype(df[c].dtype)
+        if c and c not in LOG_COLUMNS and pd.api.types.is_numeric_dtype(df[c].dtype)
     }
-    _check_arrays(arrays, shown, row, s, out)
+    # A corrupt cell such as 1e308 overflows differences to inf: no warnings, the checks say it.
+    with np.errstate(over="ignore", invalid="ignore"):
+        _check_arrays(arrays, shown, row, s, out)
     return (arrays, channels) if len(out.problems) == n_before else None
 
 
@@ -1052,9 +1457,9 @@ def _check_direction(a: Mapping[str, FloatArray], shown: str, row: _Row, out: _C
             out.add(
                 shown,
                 f"column {name!r}",
-                f"{name} turns by {net:+.6g} rad over the run, against the sign of u_c = "
-                f"{_g(row.u_c)} V; expected a positive u to turn both discs in the positive "
-                "direction (flip the sign of this encoder's angle)",
+                f"{name} turns by {_g(net, signed=True)} rad over the run, against the sign "
+                f"of u_c = {_g(row.u_c)} V; expected a positive u to turn both discs in the "
+                "positive direction (flip the sign of this encoder's angle)",
             )
 
 
@@ -1102,7 +1507,13 @@ def _check_manifest_agreement(
         )
 
 
+#: Jumps beyond this [rad] are no wrapped angle (thousands of turns in one sample).
+_JUMP_HINT_MAX = 1e4
+
+
 def _jump_hint(d: float) -> str:
+    if not abs(d) < _JUMP_HINT_MAX:  # also inf and nan
+        return " (far beyond any wrap: a corrupt value, an encoder glitch or a counter reset?)"
     k = round(d / _TWO_PI)
     if k != 0 and abs(d - k * _TWO_PI) < 1.0:
         return f" (close to {k:+d} x 2 pi: the angle looks wrapped)"
@@ -1139,7 +1550,7 @@ def _angle_problems(
         return [
             (
                 _at(t, k + 1),
-                f"{name} jumps by {d[k]:+.6g} rad from the previous sample"
+                f"{name} jumps by {_g(d[k], signed=True)} rad from the previous sample"
                 f"{_jump_hint(float(d[k]))}{more}; {expected}",
             )
         ]
@@ -1155,8 +1566,8 @@ def _angle_problems(
             (
                 _at(t, k + 1),
                 f"{name} stays within [{_g(lo)}, {_g(hi)}] rad and jumps by "
-                f"{d[k]:+.6g} rad from the previous sample ({big.size} such jumps): it looks "
-                f"wrapped to one turn; {expected}",
+                f"{_g(d[k], signed=True)} rad from the previous sample ({big.size} such "
+                f"jumps): it looks wrapped to one turn; {expected}",
             )
         ]
 
@@ -1254,8 +1665,9 @@ def load_condition(
     **options
         Fields of :class:`LoaderSettings` (``u_range``, ``gap_factor``, ``min_duration_s``,
         ``min_samples``, ``u_c_tolerance``, ``final_fraction``, ``omega_max_plausible``,
-        ``speed_window_s``, ``check_degree_quantum``), overriding ``settings``. ``u_range`` is
-        required one way or the other.
+        ``speed_window_s``, ``check_degree_quantum``, ``max_file_mb``,
+        ``allow_external_links``), overriding ``settings``. ``u_range`` is required one way or
+        the other.
 
     Returns
     -------
@@ -1272,20 +1684,23 @@ def load_condition(
     s = _settings(settings, options)
     folder = Path(path)
     if not folder.is_dir():
+        what = "is not a folder"
+        if folder.is_symlink() and not folder.exists():
+            what = f"is a symbolic link to {os.readlink(folder)!r}, which does not exist"
         raise LogFormatError(
             folder,
             [
                 Problem(
                     str(folder),
                     None,
-                    "is not a folder; expected "
-                    "data/raw/<condition>/ with condition.yaml and runs.csv",
+                    f"{what}; expected data/raw/<condition>/ with condition.yaml and runs.csv",
                 )
             ],
         )
     out = _Collector()
-    info = _read_info(folder, out)
-    rows = _read_manifest(folder, s, out)
+    root = folder.resolve()  # a linked condition folder is read where it lives
+    info = _read_info(folder, root, s, out)
+    rows = _read_manifest(folder, root, s, out)
     logs: dict[int, tuple[dict[str, FloatArray], dict[str, FloatArray]]] = {}
     if rows is not None:
         listed = {r.file for r in rows if r.file is not None}
@@ -1294,12 +1709,14 @@ def load_condition(
                 continue
             log_path = folder / r.file
             shown = str(log_path)
-            if not log_path.is_file():
+            wrong = _locate(folder, root, r.file, s)
+            if wrong is not None:
+                what, fix = wrong
                 out.add(
                     shown,
                     None,
-                    f"listed in {MANIFEST_FILE} row {r.row} (run {r.run!r}) but "
-                    "does not exist; expected the log at this path",
+                    f"listed in {MANIFEST_FILE} row {r.row} (run {_shown(r.run)}) but {what}; "
+                    + fix.replace("the file", "the log"),
                 )
                 continue
             result = _check_log(log_path, shown, r, s, out)

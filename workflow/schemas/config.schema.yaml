@@ -103,6 +103,20 @@ properties:
                        description: "window of the speed estimate of the degrees check [s]"}
       check_degree_quantum: {type: boolean, default: true,
                              description: "flag increments that are whole multiples of a degree step"}
+      max_file_mb:
+        type: number
+        exclusiveMinimum: 0
+        default: 200.0
+        description: >-
+          largest file of a condition folder as read [MB, 10^6 bytes]: a .gz log decompressed
+          (read only up to the limit), a plain log, runs.csv, condition.yaml; a larger file is
+          rejected naming this key
+      allow_external_links:
+        type: boolean
+        default: false
+        description: >-
+          accept files of a condition folder that are symbolic links resolving outside it (a
+          git-annex or DataLad dataset); linking the whole condition folder is always accepted
 
   identification:
     description: options of the identification (stickslip.identify.IdentificationSettings)

@@ -1,0 +1,492 @@
+"""The fault catalogue: one test per case of the README's fault table; each asserts the message
+(file, row/key, what to fix) and that nothing valid was lost or changed.
+
+The table is the README's section "Faults and what happens". Sections of this file:
+
+- the loader (``stickslip.logs.load_condition``): a condition folder with one fault beside an
+  untouched one; the faulty condition is rejected with exactly that problem, the other loads
+  unchanged, and doing what the message says makes the faulty one load as before.
+
+Workflow-level cases (several conditions through the pipeline) belong in a section of their own,
+appended at the end. Every case here works on small synthetic folders in ``tmp_path`` (three runs
+of 1.5 s at 200 Hz per condition) and takes well under a second.
+"""
+
+from __future__ import annotations
+
+import gzip
+import os
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from stickslip.logs import (
+    ConditionInfo,
+    LoaderSettings,
+    LogFormatError,
+    Problem,
+    Run,
+    discover_conditions,
+    load_condition,
+    write_condition,
+    write_run_csv,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SCRIPTS = REPO / "workflow" / "scripts"
+SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
+SETTINGS = LoaderSettings(u_range=(-10.0, 10.0))
+FS = 200.0  # Hz
+COUNTS = 2000  # encoder counts per revolution
+
+
+# =============================================================================================
+# The loader
+# =============================================================================================
+def _run(run: str, file: str, u_c: float | None, start: str = "rest", seed: int = 0) -> Run:
+    """A short run in radians from a 2000-count encoder: a staircase (u_c None) or a steady
+    state at u_c, from rest or after a spin-up."""
+    t = np.arange(round(1.5 * FS) + 1) / FS
+    phase = np.random.default_rng(seed).uniform(0, 2 * np.pi)
+    q = 2 * np.pi / COUNTS
+    theta_u = np.floor(3.0 * t / q) * q
+    theta_l = np.floor((3.0 * t - 0.4 + 0.05 * np.sin(3.0 * t + phase)) / q) * q
+    if u_c is None:
+        u = 0.5 + 0.5 * np.floor(t / 0.5)
+    else:
+        u = np.full_like(t, u_c)
+        if start == "spun_up":
+            u[t < 0.5] = u_c + 2.0
+    return Run(run=run, file=file, purpose="steady_state" if u_c is not None else
+               "identification", start=start, u_c=u_c, t=t, u=u, theta_u=theta_u,
+               theta_l=theta_l)
+
+
+def _condition(folder: Path, force: float) -> Path:
+    info = ConditionInfo(id=folder.name, normal_force_N=force, temperature_C=(25.0, 30.0),
+                         lubricant="ondina oil 68", known={"k_m": 4.3228})
+    runs = [_run("r01", "r01.csv", None), _run("r02", "r02.csv", 1.5, seed=1),
+            _run("r03", "logs/r03.csv.gz", 2.0, "spun_up", seed=2)]
+    return write_condition(folder, info, runs)
+
+
+def snapshot(folder: Path, settings: LoaderSettings = SETTINGS) -> dict:
+    """What the loader gives for a folder: metadata and every run's arrays."""
+    cond = load_condition(folder, settings)
+    i = cond.info
+    return {"info": (i.id, i.normal_force_N, i.temperature_C, i.lubricant, i.known, i.notes),
+            "runs": {r.run: (r.file, r.purpose, r.start, r.u_c, r.order,
+                             {k: getattr(r, k).copy() for k in ("t", "u", "theta_u", "theta_l")},
+                             {k: v.copy() for k, v in r.channels.items()}) for r in cond.runs}}
+
+
+def assert_same(a: dict, b: dict) -> None:
+    assert a["info"] == b["info"]
+    assert a["runs"].keys() == b["runs"].keys()
+    for name, (*meta_a, arrays_a, channels_a) in a["runs"].items():
+        *meta_b, arrays_b, channels_b = b["runs"][name]
+        assert meta_a == meta_b, name
+        assert arrays_a.keys() == arrays_b.keys() and channels_a.keys() == channels_b.keys()
+        for key in arrays_a:
+            np.testing.assert_array_equal(arrays_a[key], arrays_b[key], err_msg=name)
+
+
+class Lab:
+    """``raw/`` with two valid conditions: ``bad`` (c20N) gets the fault, ``good`` (c18N) is
+    never touched; ``before`` holds what the loader gave for each before the fault."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.raw = root / "raw"
+        self.bad = _condition(self.raw / "c20N", 20.5)
+        self.good = _condition(self.raw / "c18N", 18.0)
+        self.before = {p.name: snapshot(p) for p in (self.bad, self.good)}
+        self.good_bytes = _tree_bytes(self.good)
+
+    def rejected(self, settings: LoaderSettings = SETTINGS) -> Problem:
+        """The faulty condition's only problem; the other condition loads unchanged."""
+        with pytest.raises(LogFormatError) as info:
+            load_condition(self.bad, settings)
+        err = info.value
+        assert len(err.problems) == 1, str(err)  # nothing else of the folder is blamed
+        assert str(err.problems[0]) in str(err)
+        self.assert_good_unchanged()
+        return err.problems[0]
+
+    def assert_good_unchanged(self) -> None:
+        assert _tree_bytes(self.good) == self.good_bytes
+        assert_same(snapshot(self.good), self.before["c18N"])
+
+    def assert_bad_loads_as_before(self, settings: LoaderSettings = SETTINGS) -> None:
+        assert_same(snapshot(self.bad, settings), self.before["c20N"])
+
+
+def _tree_bytes(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture
+def lab(tmp_path: Path) -> Lab:
+    return Lab(tmp_path)
+
+
+def _lines(path: Path) -> list[str]:
+    return path.read_text().splitlines()
+
+
+def _write_lines(path: Path, lines: list[str]) -> None:
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _set_cell(path: Path, row: int, column: str, value: str) -> None:
+    """Replace one cell of a plain log (``row`` counted from 1 after the header)."""
+    lines = _lines(path)
+    header = lines[0].split(",")
+    cells = lines[row].split(",")
+    cells[header.index(column)] = value
+    lines[row] = ",".join(cells)
+    _write_lines(path, lines)
+
+
+# -- symbolic links ----------------------------------------------------------------------------
+def test_link_to_a_file_outside_the_condition_folder(lab: Lab) -> None:
+    outside = lab.root / "elsewhere" / "r02.csv"
+    outside.parent.mkdir()
+    shutil.move(lab.bad / "r02.csv", outside)
+    (lab.bad / "r02.csv").symlink_to(outside)
+    p = lab.rejected()
+    assert p.file == str(lab.bad / "r02.csv") and p.where is None
+    assert "runs.csv row 2 (run 'r02')" in p.what
+    assert f"resolves to {str(outside)!r}, outside the condition folder" in p.what
+    assert "cp --dereference" in p.what and "loader.allow_external_links: true" in p.what
+    # Both fixes the message names work: the setting ...
+    lab.assert_bad_loads_as_before(LoaderSettings(u_range=(-10.0, 10.0),
+                                                  allow_external_links=True))
+    # ... or a copy in place of the link.
+    (lab.bad / "r02.csv").unlink()
+    shutil.copy(outside, lab.bad / "r02.csv")
+    lab.assert_bad_loads_as_before()
+
+
+def test_link_into_another_condition(lab: Lab) -> None:
+    """A run file linked into another condition's folder would count one measurement twice."""
+    (lab.bad / "r02.csv").unlink()
+    (lab.bad / "r02.csv").symlink_to(Path("..", "c18N", "r02.csv"))
+    p = lab.rejected()
+    assert p.file == str(lab.bad / "r02.csv")
+    assert str(lab.good.resolve() / "r02.csv") in p.what and "counts one measurement" in p.what
+
+
+def test_linked_sub_folder_outside(lab: Lab) -> None:
+    outside = lab.root / "logs_store"
+    shutil.move(lab.bad / "logs", outside)
+    (lab.bad / "logs").symlink_to(outside, target_is_directory=True)
+    p = lab.rejected()
+    assert p.file == str(lab.bad / "logs" / "r03.csv.gz") and "runs.csv row 3" in p.what
+    assert "outside the condition folder" in p.what
+
+
+def test_linked_condition_folder_is_accepted(lab: Lab) -> None:
+    """data/raw/<condition> -> elsewhere/<condition> (how the tests link the shipped data)."""
+    store = lab.root / "store" / "c20N"
+    store.parent.mkdir()
+    shutil.move(lab.bad, store)
+    lab.bad.symlink_to(store, target_is_directory=True)
+    lab.assert_bad_loads_as_before()
+    # a link inside it that stays inside it is fine as well
+    os.rename(store / "r02.csv", store / "r02_original.dat")
+    (store / "r02.csv").symlink_to("r02_original.dat")
+    lab.assert_bad_loads_as_before()
+
+
+def test_broken_link(lab: Lab) -> None:
+    (lab.bad / "r02.csv").unlink()
+    (lab.bad / "r02.csv").symlink_to(lab.root / "gone.csv")
+    p = lab.rejected()
+    assert p.file == str(lab.bad / "r02.csv") and "runs.csv row 2" in p.what
+    assert f"is a symbolic link to {str(lab.root / 'gone.csv')!r}, which does not exist" in p.what
+
+
+def test_broken_link_to_a_condition_folder(lab: Lab) -> None:
+    """A linked condition folder that was moved is listed and reported, not silently missing."""
+    store = lab.root / "store" / "c20N"
+    store.parent.mkdir()
+    shutil.move(lab.bad, store)
+    lab.bad.symlink_to(store, target_is_directory=True)
+    shutil.move(store, lab.root / "moved")
+    assert discover_conditions(lab.raw) == ["c18N", "c20N"]
+    with pytest.raises(LogFormatError) as info:
+        load_condition(lab.bad, SETTINGS)
+    (p,) = info.value.problems
+    assert p.file == str(lab.bad)
+    assert p.what.startswith(f"is a symbolic link to {str(store)!r}, which does not exist")
+    lab.assert_good_unchanged()
+
+
+# -- the header of a log -----------------------------------------------------------------------
+def test_two_columns_of_the_same_name(lab: Lab) -> None:
+    """pandas would read the second theta_l as a channel 'theta_l.1'."""
+    path = lab.bad / "r02.csv"
+    lines = _lines(path)
+    _write_lines(path, [line + "," + line.split(",")[3] for line in lines])
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(path), "header")
+    assert "'theta_l' at columns 4, 5" in p.what and "rename or delete the extra" in p.what
+    _write_lines(path, lines)  # the extra column deleted
+    lab.assert_bad_loads_as_before()
+
+
+def test_a_column_without_a_name_is_ignored(lab: Lab) -> None:
+    """A trailing ',' on every line (spreadsheet exports) is accepted and invents no channel."""
+    path = lab.bad / "r02.csv"
+    _write_lines(path, [line + "," for line in _lines(path)])
+    lab.assert_bad_loads_as_before()  # no channel 'Unnamed: 4'
+
+
+def test_bom_and_crlf_log_is_accepted(lab: Lab) -> None:
+    path = lab.bad / "r02.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes().replace(b"\n", b"\r\n"))
+    lab.assert_bad_loads_as_before()
+
+
+def test_tab_separated_log(lab: Lab) -> None:
+    path = lab.bad / "r02.csv"
+    path.write_text(path.read_text().replace(",", "\t"))
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(path), "header")
+    assert "missing column(s) t, u, theta_u, theta_l" in p.what
+    assert "seems to use tabs as separator; use ','" in p.what
+
+
+def test_line_with_more_fields_than_the_header(lab: Lab) -> None:
+    """A decimal comma: pandas' "Expected 4 fields in line 21" becomes the line to fix."""
+    path = lab.bad / "r02.csv"
+    lines = _lines(path)
+    lines[20] = lines[20].replace(".", ",", 1)
+    _write_lines(path, lines)
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(path), "line 21")
+    assert "has 5 fields but the header has 4" in p.what and "decimal comma" in p.what
+
+
+@pytest.mark.parametrize("bom", [b"", b"\xef\xbb\xbf"])
+def test_non_utf8_byte_in_a_log(lab: Lab, bom: bytes) -> None:
+    path = lab.bad / "r02.csv"
+    lines = path.read_bytes().split(b"\n")
+    lines[0] += b",temp_\xb0C"  # a Latin-1 degree sign in an extra column's name
+    lines[1:] = [line + b",21" if line else line for line in lines[1:]]
+    lines[7] += b"\xfe"  # and a second bad byte further down
+    path.write_bytes(bom + b"\n".join(lines))
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(path), "line 1")
+    assert "byte 0xB0 is not UTF-8 text" in p.what and "iconv -f latin1 -t utf-8" in p.what
+
+
+# -- the files of a folder ---------------------------------------------------------------------
+def test_listed_name_differs_in_case(lab: Lab) -> None:
+    os.rename(lab.bad / "r02.csv", lab.bad / "R02.csv")
+    with pytest.raises(LogFormatError) as info:
+        load_condition(lab.bad, SETTINGS)
+    listed, unlisted = info.value.problems  # the run, and the file nobody listed
+    assert listed.file == str(lab.bad / "r02.csv")
+    assert "does not exist ('R02.csv' does: the case differs)" in listed.what
+    assert "not listed in runs.csv: R02.csv" in unlisted.what
+    lab.assert_good_unchanged()
+
+
+def test_folder_named_like_a_log(lab: Lab) -> None:
+    (lab.bad / "r02.csv").unlink()
+    (lab.bad / "r02.csv").mkdir()
+    p = lab.rejected()
+    assert p.file == str(lab.bad / "r02.csv") and "is a folder, not a file" in p.what
+    # a folder named like a log that nobody lists is no data file: ignored
+    (lab.bad / "r02.csv").rmdir()
+    run = _run("r02", "r02.csv", 1.5, seed=1)
+    write_run_csv(lab.bad / "r02.csv", run.t, run.u, run.theta_u, run.theta_l)
+    (lab.bad / "extra.csv").mkdir()
+    lab.assert_bad_loads_as_before()
+
+
+def test_unlisted_log_in_upper_case(lab: Lab) -> None:
+    """A stale OLD.CSV from a Windows logger is a data file too (it used to be ignored)."""
+    shutil.copy(lab.bad / "r02.csv", lab.bad / "OLD.CSV")
+    p = lab.rejected()
+    assert p.file == str(lab.bad / "runs.csv")
+    assert "not listed in runs.csv: OLD.CSV" in p.what and "move it out" in p.what
+
+
+def test_control_characters_in_runs_csv(lab: Lab) -> None:
+    path = lab.bad / "runs.csv"
+    path.write_bytes(path.read_bytes().replace(b"r01,", b"r\x0001,", 1))
+    with pytest.raises(LogFormatError) as info:
+        load_condition(lab.bad, SETTINGS)
+    first = info.value.problems[0]
+    assert (first.file, first.where) == (str(path), "row 1")
+    assert "control characters (e.g. NUL bytes) in 'run'" in first.what
+    lab.assert_good_unchanged()
+
+
+def test_runs_csv_field_beyond_the_csv_limit(lab: Lab) -> None:
+    """Used to crash the loader (_csv.Error: field larger than field limit)."""
+    path = lab.bad / "runs.csv"
+    path.write_text(path.read_text().replace("r02,r02.csv", "r02" + "x" * 200_000 + ",r02.csv"))
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(path), "line 3")
+    assert "field larger than field limit" in p.what and len(str(p)) < 500
+
+
+# -- condition.yaml ----------------------------------------------------------------------------
+@pytest.mark.parametrize(("old", "new", "key", "first", "line"), [
+    ("lubricant: ondina oil 68\n", "lubricant: ondina oil 68\nnormal_force_N: 18.0\n",
+     "normal_force_N", 2, 5),
+    ("  k_m: 4.3228\n", "  k_m: 4.3228\n  k_m: 5.0\n", "k_m", 6, 7),
+    ("known:\n  k_m: 4.3228\n", "known: {k_m: 4.3228, k_m: 5.0}\n", "k_m", 5, 5),
+])
+def test_key_given_twice_in_condition_yaml(lab: Lab, old, new, key, first, line) -> None:
+    path = lab.bad / "condition.yaml"
+    text = path.read_text()
+    assert text.count(old) == 1
+    path.write_text(text.replace(old, new))
+    assert key in _lines(path)[first - 1] and key in _lines(path)[line - 1]
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(path), f"line {line}")
+    assert f"key '{key}' is given twice (first at line {first})" in p.what
+    assert "delete the one that is wrong" in p.what
+    path.write_text(text)  # the second one deleted
+    lab.assert_bad_loads_as_before()
+
+
+@pytest.mark.parametrize(("value", "said"), [
+    ("2006-13-45", "month must be in 1..12: '2006-13-45'"),  # read as a date
+    ("1" * 5000, "Exceeds the limit (4300 digits)"),  # read as an integer
+])
+def test_yaml_value_that_cannot_be_constructed(lab: Lab, value: str, said: str) -> None:
+    """Both used to crash the loader with a ValueError from inside PyYAML."""
+    path = lab.bad / "condition.yaml"
+    text = path.read_text()
+    path.write_text(text + f"batch: {value}\n")
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(path), f"line {len(text.splitlines()) + 1}")
+    assert said in p.what and "quote the value if it is text" in p.what and len(p.what) < 400
+    path.write_text(text + f"batch: '{value}'\n")  # quoted, as the message says
+    assert_same(snapshot(lab.bad), {**lab.before["c20N"]})
+
+
+@pytest.mark.parametrize(("old", "new", "key", "said"), [
+    ("id: c20N", "id:", "id", "is empty; expected the folder's name, id: c20N"),
+    ("lubricant: ondina oil 68", "lubricant:", "lubricant", "got nothing (the value is empty)"),
+    ("k_m: 4.3228", "k_m:", "known.k_m", "got nothing (the value is empty)"),
+])
+def test_empty_key_in_condition_yaml(lab: Lab, old, new, key, said) -> None:
+    path = lab.bad / "condition.yaml"
+    path.write_text(path.read_text().replace(old, new, 1))
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(path), f"key '{key}'") and said in p.what
+
+
+# -- numbers in messages -----------------------------------------------------------------------
+_BIG = "1" + "0" * 400
+
+
+def _fault_in_cell(column: str, value: str, row: int = 100):
+    return lambda lab: _set_cell(lab.bad / "r02.csv", row, column, value)
+
+
+def _fault_in_text(file: str, old: str, new: str):
+    def apply(lab: Lab) -> None:
+        path = lab.bad / file
+        assert old in path.read_text()
+        path.write_text(path.read_text().replace(old, new, 1))
+    return apply
+
+
+def _overflow_at_start(lab: Lab) -> None:
+    """-1e308 then +1e308: the first difference overflows to inf (crashed round())."""
+    _set_cell(lab.bad / "r02.csv", 1, "theta_u", "-1e308")
+    _set_cell(lab.bad / "r02.csv", 2, "theta_u", "1e308")
+
+
+@pytest.mark.parametrize(("fault", "file", "where", "shown"), [
+    (_fault_in_cell("theta_u", "1e308"), "r02.csv", "row 100 (t=0.495 s)",
+     "jumps by +1e+308 rad"),
+    (_overflow_at_start, "r02.csv", "row 2 (t=0.005 s)", "jumps by +inf rad"),
+    (_fault_in_cell("u", "1e308"), "r02.csv", "column 'u'", "(u = 1e+308 V)"),
+    (_fault_in_cell("t", "1e308"), "r02.csv", "column 't'", "t=0.5 after 1e+308"),
+    (_fault_in_text("runs.csv", ",1.5,", ",1e308,"), "runs.csv", "row 2", "u_c = 1e+308 V"),
+    (_fault_in_text("condition.yaml", "normal_force_N: 20.5", f"normal_force_N: {_BIG}"),
+     "condition.yaml", "key 'normal_force_N'", "got 1e+400"),
+    (_fault_in_text("condition.yaml", "k_m: 4.3228", f"k_m: -{_BIG}"), "condition.yaml",
+     "key 'known.k_m'", "got -1e+400"),
+    (_fault_in_text("condition.yaml", "[25.0, 30.0]", f"[{_BIG}, 30.0]"), "condition.yaml",
+     "key 'temperature_C'", "got [1e+400, 30]"),
+])
+def test_numbers_in_messages_have_six_digits(lab: Lab, fault, file, where, shown) -> None:
+    """A corrupt value gives a number with 6 significant digits. (The cell 1e308 gave a
+    309-digit "multiple of 2 pi", a first difference of inf crashed the loader, and so did the
+    400-digit integers in condition.yaml.)"""
+    fault(lab)
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(lab.bad / file), where) and shown in p.what, str(p)
+    assert not re.search(r"\d{8}", p.what), str(p)
+
+
+@pytest.mark.parametrize(("fault", "file", "where", "length"), [
+    (_fault_in_cell("theta_l", "9" * 400), "r02.csv", "column 'theta_l'", 400),
+    (_fault_in_cell("theta_l", "x" * 100_000), "r02.csv", "column 'theta_l'", 100_000),
+    (_fault_in_text("runs.csv", ",1.5,", f",{_BIG},"), "runs.csv", "row 2", len(_BIG)),
+    (_fault_in_text("runs.csv", "steady_state,1.5", "y" * 10_000 + ",1.5"), "runs.csv",
+     "row 2", 10_000),
+])
+def test_long_values_are_quoted_cut(lab: Lab, fault, file, where, length: int) -> None:
+    """A value quoted from a file is cut after 60 characters, with its length."""
+    fault(lab)
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(lab.bad / file), where), str(p)
+    assert f"... ({length} characters)" in p.what and len(p.what) < 300, str(p)
+
+
+# -- sizes ---------------------------------------------------------------------------------------
+def test_gzip_expanding_beyond_max_file_mb_is_not_read_whole(lab: Lab) -> None:
+    """A 100 kB .gz of 10 GB: rejected after reading max_file_mb (if it were read whole this
+    test would take minutes and 10 GB of memory)."""
+    member = gzip.compress(b"0.005,1.5,0.01,0.02\n" * 50_000, mtime=0)  # 1 MB each
+    path = lab.bad / "logs" / "r03.csv.gz"
+    path.write_bytes(gzip.compress(b"t,u,theta_u,theta_l\n", mtime=0) + member * 10_000)
+    assert path.stat().st_size < 30e6
+    p = lab.rejected(LoaderSettings(u_range=(-10.0, 10.0), max_file_mb=1.0))
+    assert p.file == str(path) and p.where is None
+    assert p.what.startswith("decompresses to more than max_file_mb = 1 MB (it is ")
+    assert "raise loader.max_file_mb in the config" in p.what
+
+
+@pytest.mark.parametrize("file", ["logs/r03.csv.gz", "r02.csv"])
+def test_log_larger_than_max_file_mb(lab: Lab, file: str) -> None:
+    """The limit holds for plain and gzipped logs; raising the key, as the message says, loads
+    the condition as before."""
+    small = LoaderSettings(u_range=(-10.0, 10.0), max_file_mb=0.005)  # 5 kB; a log is ~10 kB
+    with pytest.raises(LogFormatError) as info:
+        load_condition(lab.bad, small)
+    problems = {p.file: p for p in info.value.problems}
+    p = problems[str(lab.bad / file)]
+    assert "more than max_file_mb = 0.005 MB" in p.what
+    assert "raise loader.max_file_mb in the config" in p.what
+    lab.assert_bad_loads_as_before(LoaderSettings(u_range=(-10.0, 10.0), max_file_mb=0.05))
+
+
+def test_default_max_file_mb_is_the_schema_default() -> None:
+    schema = yaml.safe_load(SCHEMA.read_text())
+    loader = schema["properties"]["loader"]["properties"]
+    assert loader["max_file_mb"]["default"] == SETTINGS.max_file_mb == 200.0
+    assert loader["allow_external_links"]["default"] is SETTINGS.allow_external_links is False
+
+
+def test_nan_u_c(lab: Lab) -> None:
+    _fault_in_text("runs.csv", ",1.5,", ",nan,")(lab)
+    p = lab.rejected()
+    assert (p.file, p.where) == (str(lab.bad / "runs.csv"), "row 2")
+    assert "u_c is 'nan'; expected a finite voltage" in p.what
