@@ -5,7 +5,11 @@ The table is the README's section "Faults and what happens". Sections of this fi
 
 - the loader (``stickslip.logs.load_condition``): a condition folder with one fault beside an
   untouched one; the faulty condition is rejected with exactly that problem, the other loads
-  unchanged, and doing what the message says makes the faulty one load as before.
+  unchanged, and doing what the message says makes the faulty one load as before;
+- the summary history (``stickslip.tracking`` and ``workflow/scripts/build_summary*.py``, run
+  as Snakemake runs them, with a stand-in for its ``snakemake`` object): a damaged
+  ``results/summary_history.csv`` keeps its bytes, ``summary.csv`` and the report's summary
+  are still made, the job's log and the section name the file, the line and what to do.
 
 Workflow-level cases (several conditions through the pipeline) belong in a section of their own,
 appended at the end. Every case here works on small synthetic folders in ``tmp_path`` (three runs
@@ -15,14 +19,19 @@ of 1.5 s at 200 Hz per condition) and takes well under a second.
 from __future__ import annotations
 
 import gzip
+import json
+import logging
 import os
 import re
+import runpy
 import shutil
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import yaml
+from markupsafe import escape
 
 from stickslip.logs import (
     ConditionInfo,
@@ -490,3 +499,112 @@ def test_nan_u_c(lab: Lab) -> None:
     p = lab.rejected()
     assert (p.file, p.where) == (str(lab.bad / "runs.csv"), "row 2")
     assert "u_c is 'nan'; expected a finite voltage" in p.what
+
+
+# =============================================================================================
+# The summary history
+# =============================================================================================
+@pytest.fixture
+def stage(tmp_path: Path):
+    """Run a workflow script as Snakemake does (a ``snakemake`` object in its globals),
+    restoring the process's logging afterwards (the script configures it for its log file)."""
+    root = logging.getLogger()
+    saved = (root.handlers[:], root.level)
+
+    def run(script: str, **parts) -> str:
+        log = tmp_path / f"{script}.log"
+        runpy.run_path(str(SCRIPTS / f"{script}.py"), init_globals={
+            "snakemake": SimpleNamespace(log=[str(log)], **{k: SimpleNamespace(**v)
+                                                            for k, v in parts.items()})})
+        for handler in root.handlers:
+            handler.flush()
+        return log.read_text()
+
+    yield run
+    for handler in root.handlers:
+        if handler not in saved[0]:
+            handler.close()
+    root.handlers[:], root.level = saved
+
+
+def _results(tmp_path: Path) -> dict[str, list]:
+    from test_summary import three_conditions, write_documents
+
+    return write_documents(tmp_path / "results", three_conditions())
+
+
+def _edit_line(good: bytes, line: int, edit) -> bytes:
+    lines = good.split(b"\n")
+    lines[line - 1] = edit(lines[line - 1])
+    return b"\n".join(lines)
+
+
+_GARBAGE = bytes(range(256)) * 8
+#: Damage done to a good history: (the damaged bytes, the line named, what is said).
+_DAMAGE = {
+    "non-numeric entry": (lambda good: _edit_line(good, 5, lambda x: b"x" + x), lambda good: 5,
+                          "entry 'x1' is not a whole number >= 1"),
+    "0 bytes": (lambda good: b"", None, "is empty (0 bytes)"),
+    "binary garbage": (lambda good: _GARBAGE, lambda good: _GARBAGE[:0x80].count(b"\n") + 1,
+                       "byte 0x80 is not UTF-8 text"),
+    "cut off": (lambda good: good[:-3], lambda good: good.count(b"\n"),
+                "the last line is incomplete (no line end): the file was cut off"),
+    "a short line": (lambda good: _edit_line(good, 7, lambda x: x.rsplit(b",", 1)[0]),
+                     lambda good: 7, "has 5 fields, expected 6"),
+    "another header": (lambda good: good.replace(b"entry", b"run", 1), lambda good: 1,
+                       "not a summary history: expected the columns"),
+}
+
+
+@pytest.mark.parametrize("damage", list(_DAMAGE))
+def test_damaged_history(tmp_path: Path, stage, damage: str) -> None:
+    from stickslip import tracking as tr
+
+    files = _results(tmp_path)
+    inputs = {"records": files["records"], "params": files["params"],
+              "thresholds": files["thresholds"], "points": files["points"],
+              "experiments": files["experiments"]}
+    summary_csv, history = tmp_path / "summary.csv", tmp_path / "summary_history.csv"
+    stage("build_summary", input=inputs, output={"summary": summary_csv},
+          params={"history": history})
+    good = history.read_bytes()
+    expected = tr.summary_frame(tr.collect_results(*inputs.values()))
+    assert good.count(b"\n") == 1 + expected.size  # header, one entry: every cell of the summary
+    make, line, what = _DAMAGE[damage]
+    where = None if line is None else f"line {line(good)}"
+    history.write_bytes(make(good))
+    damaged = history.read_bytes()
+    summary_csv.unlink()
+
+    log = stage("build_summary", input=inputs, output={"summary": summary_csv},
+                params={"history": history})
+    located = f"{history}: {where}: " if where else f"{history}: "
+    assert located + what in log, log
+    assert "appended nothing to the history" in log and "move it away" in log
+    assert history.read_bytes() == damaged  # untouched
+    assert tr.read_summary(summary_csv).equals(expected)  # the summary is still written
+
+    section_json = tmp_path / "summary.json"
+    log = stage("build_summary_section", input={"summary": str(summary_csv)},
+                output={"section": section_json}, params={"history": str(history)})
+    assert located + what in log
+    section = json.loads(section_json.read_text())
+    text = json.dumps(section)
+    assert "cannot be read, so this run appended nothing to it" in text
+    assert str(escape(located + what)) in text and "move it away" in text
+    assert "Conditions" in text  # the table is still there
+    assert history.read_bytes() == damaged
+
+
+def test_history_moved_away_starts_anew(tmp_path: Path, stage) -> None:
+    """Doing what the message says: the damaged file moved away, the next run starts a new
+    history and the moved file is as it was."""
+    files = _results(tmp_path)
+    inputs = {k: files[k] for k in ("records", "params", "thresholds", "points", "experiments")}
+    history = tmp_path / "summary_history.csv"
+    history.write_bytes(b"")
+    moved = history.rename(tmp_path / "summary_history.damaged.csv")
+    log = stage("build_summary", input=inputs, output={"summary": tmp_path / "summary.csv"},
+                params={"history": history})
+    assert f"history entry 1 appended to {history}" in log
+    assert moved.read_bytes() == b""

@@ -147,7 +147,8 @@ def changes_table(changes: pd.DataFrame) -> pd.DataFrame:
 def summary_section(summary: pd.DataFrame, discrepancies: Mapping[str, Mapping[str, Any]],
                     changes: pd.DataFrame, *, history_entries: int = 0,
                     history_file: str = "results/summary_history.csv",
-                    summary_file: str = "results/summary.csv") -> Section:
+                    summary_file: str = "results/summary.csv",
+                    history_problem: str | None = None) -> Section:
     """The "Summary" section: the conditions' key results and what changed since the last
     run on different data.
 
@@ -155,11 +156,16 @@ def summary_section(summary: pd.DataFrame, discrepancies: Mapping[str, Mapping[s
     ``discrepancies`` maps conditions to their ``discrepancy.json`` (empty when the stage is
     not computed; its ``summary`` sentences are listed under the table); ``changes`` is
     :func:`stickslip.tracking.changes_since_other_data`; ``history_entries`` the number of
-    entries in the history.
+    entries in the history; ``history_problem`` why the history could not be read
+    (:func:`stickslip.tracking.read_history_for_report`), shown instead of the comparison.
     """
+    problem = None if history_problem is None else paragraph(
+        f"The history {history_file} cannot be read, so this run appended nothing to it, left "
+        f"it as it is and compares with no earlier run: {history_problem}")
     if summary.empty:
         return Section(title="Summary", anchor="summary", blocks=(paragraph(
-            "No valid condition: nothing to summarise (see Measured data)."),))
+            "No valid condition: nothing to summarise (see Measured data)."),
+            *(() if problem is None else (problem,))))
     computed = bool(discrepancies)
     links = {"condition": {name: f"data-{slug(name)}" for name in summary["condition"]}}
     blocks = [
@@ -181,11 +187,18 @@ def summary_section(summary: pd.DataFrame, discrepancies: Mapping[str, Mapping[s
                  if (discrepancies.get(name) or {}).get("summary")]
     if sentences:
         blocks.append(bullet_list(sentences))
-    blocks.append(paragraph(
-        f"Every row is also in {summary_file} (keyed by the checksum of the condition's raw "
-        f"data) and, whenever it changes, appended to {history_file} ({history_entries} "
-        f"entr{'y' if history_entries == 1 else 'ies'} so far)."))
-    if changes.empty:
+    if problem is not None:
+        blocks += [paragraph(f"Every row is also in {summary_file} (keyed by the checksum of "
+                             "the condition's raw data)."), problem]
+    else:
+        blocks.append(paragraph(
+            f"Every row is also in {summary_file} (keyed by the checksum of the condition's "
+            f"raw data) and, whenever it changes, appended to {history_file} "
+            f"({history_entries} entr{'y' if history_entries == 1 else 'ies'} so far)."))
+    change_blocks: tuple[str, ...]
+    if problem is not None:
+        change_blocks = (problem,)
+    elif changes.empty:
         change_blocks = (paragraph(
             f"No earlier run on different data of these conditions is recorded in "
             f"{history_file}: nothing to compare with."),)

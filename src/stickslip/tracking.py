@@ -56,11 +56,18 @@ time per stage, file checksums, the software versions and the git commit.
     writer; Snakemake's lock on the working directory keeps two runs from writing at once; and
     since an append is idempotent (an unchanged row is not appended again), a job that is
     interrupted and rerun cannot duplicate an entry.
+
+    A history that cannot be read (:class:`HistoryError`: damaged, emptied, edited by hand,
+    another file in its place) is left exactly as it is: nothing is appended on top of it and
+    nothing of it is rewritten, while ``results/summary.csv`` and the report are still made
+    and say what is wrong, in which line, and what to do (see :func:`read_history`).
 """
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import json
 import math
 import os
@@ -76,6 +83,8 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+
+from .logs import Problem, _cut, _shown
 
 #: Columns of the summary before the parameters, and after them.
 LEADING_COLUMNS: tuple[str, ...] = (
@@ -246,18 +255,104 @@ def collect_results(records: Iterable[str | Path], params: Iterable[str | Path],
 
 
 # -- the history -------------------------------------------------------------------------------
+class HistoryError(ValueError):
+    """``summary_history.csv`` cannot be read. :attr:`problem` is the
+    :class:`~stickslip.logs.Problem` (the file, the line, what is wrong and what to do)."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        super().__init__(str(problem))
+
+    def __reduce__(self) -> tuple[Any, ...]:  # picklable despite the custom __init__
+        return (self.__class__, (self.problem,))
+
+
+#: What to do with a history that cannot be read (the pipeline never touches it then).
+_HISTORY_FIX = ("repair it (restore it from a backup) or move it away, and a new history starts "
+                "with the next run; until then nothing is appended to it")
+
+
+def _empty_history() -> pd.DataFrame:
+    return pd.DataFrame({c: pd.Series(dtype=object) for c in HISTORY_COLUMNS})
+
+
 def read_history(path: str | Path) -> pd.DataFrame:
-    """``summary_history.csv`` (empty, with its columns, when the file does not exist)."""
+    """``summary_history.csv`` (empty, with its columns, when the file does not exist).
+
+    Raises :class:`HistoryError`, naming the line and what to do, for a file that is not a
+    history as :func:`append_history` writes it: not a regular file, empty (0 bytes), not
+    UTF-8 text, another header, a line with another number of fields, an ``entry`` that is
+    not a whole number >= 1, a last line without its line end.
+
+    Why an error and not a repair: the history is the only copy of what earlier runs found
+    (no rule can remake it), so the pipeline must never destroy or hide any of it. Dropping
+    the bad lines would compare the next run with a partial history and append on top of a
+    damaged file; starting a new history beside it would let the report claim "nothing to
+    compare with" while the old one sits unread. So the file is left as it is, nothing is
+    appended (:func:`append_history` reads it first), and the callers in the workflow log
+    the error and still write ``summary.csv`` and the report's summary, which shows the
+    problem (:func:`read_history_for_report`): the user decides.
+    """
     path = Path(path)
+    if not path.exists() and not path.is_symlink():
+        return _empty_history()
+
+    def fail(where: str | None, what: str) -> HistoryError:
+        return HistoryError(Problem(str(path), where, f"{what}; {_HISTORY_FIX}"))
+
     if not path.is_file():
-        return pd.DataFrame({c: pd.Series(dtype=object) for c in HISTORY_COLUMNS})
-    history = pd.read_csv(path, dtype=str, keep_default_na=False)
-    if tuple(history.columns) != HISTORY_COLUMNS:
-        raise ValueError(f"{path}: not a summary history: expected the columns "
-                         f"{','.join(HISTORY_COLUMNS)}, found {','.join(history.columns)}; "
-                         "move the file away to start a new history")
+        raise fail(None, "is not a regular file (a folder or a broken link?)")
+    data = path.read_bytes()
+    if not data:
+        raise fail(None, "is empty (0 bytes), not a summary history (a history starts with "
+                   f"the header {','.join(HISTORY_COLUMNS)})")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        raise fail(f"line {line}", f"byte 0x{data[err.start]:02X} is not UTF-8 text: the file "
+                   "is damaged (binary data?)") from None
+    if not text.endswith("\n"):  # checked first: a truncated file is not "a short line"
+        raise fail(f"line {text.count(chr(10)) + 1}", "the last line is incomplete (no line "
+                   "end): the file was cut off")
+    reader = csv.reader(io.StringIO(text))
+    records: list[list[str]] = []
+    bad: list[tuple[int, str]] = []
+    try:
+        header = next(reader, [])
+        if tuple(header) != HISTORY_COLUMNS:
+            raise fail("line 1", f"not a summary history: expected the columns "
+                       f"{','.join(HISTORY_COLUMNS)}, found {_cut(','.join(header))}")
+        for record in reader:
+            if not record:
+                continue  # a blank line
+            if len(record) != len(HISTORY_COLUMNS):
+                bad.append((reader.line_num, f"has {len(record)} fields, expected "
+                            f"{len(HISTORY_COLUMNS)} ({','.join(HISTORY_COLUMNS)})"))
+            elif not re.fullmatch(r"[1-9][0-9]*", record[0]):
+                bad.append((reader.line_num, f"entry {_shown(record[0])} is not a whole "
+                            "number >= 1"))
+            else:
+                records.append(record)
+    except csv.Error as err:
+        raise fail(f"line {reader.line_num}",
+                   f"is not CSV ({_cut(str(err), 200)}): the file is damaged") from None
+    if bad:
+        line, what = bad[0]
+        more = f" ({len(bad)} such lines in all)" if len(bad) > 1 else ""
+        raise fail(f"line {line}", what + more)
+    history = pd.DataFrame(records, columns=list(HISTORY_COLUMNS), dtype=object)
     history["entry"] = history["entry"].astype(int)
     return history
+
+
+def read_history_for_report(path: str | Path) -> tuple[pd.DataFrame, HistoryError | None]:
+    """The history and None; or, when it cannot be read, an empty history and the error
+    (for the report's summary, which is made either way and shows the problem)."""
+    try:
+        return read_history(path), None
+    except HistoryError as err:
+        return _empty_history(), err
 
 
 def latest_rows(history: pd.DataFrame) -> dict[str, dict[str, str]]:
@@ -295,9 +390,7 @@ def append_history(summary: pd.DataFrame, path: str | Path,
     stamp = (now or datetime.now(UTC)).astimezone(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     lines = _csv_lines([str(entry), stamp, row["condition"], row["data_checksum"], column,
                         str(value)] for row in changed for column, value in row.items())
-    old = path.read_bytes() if path.is_file() else b""
-    if old and not old.endswith(b"\n"):
-        raise ValueError(f"{path}: the last line is incomplete; repair or move the file away")
+    old = path.read_bytes() if path.is_file() else b""  # complete lines (read_history)
     header = "" if old else ",".join(HISTORY_COLUMNS) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # open(): the umask's permissions
