@@ -9,7 +9,10 @@ The table is the README's section "Faults and what happens". Sections of this fi
 - the summary history (``stickslip.tracking`` and ``workflow/scripts/build_summary*.py``, run
   as Snakemake runs them, with a stand-in for its ``snakemake`` object): a damaged
   ``results/summary_history.csv`` keeps its bytes, ``summary.csv`` and the report's summary
-  are still made, the job's log and the section name the file, the line and what to do.
+  are still made, the job's log and the section name the file, the line and what to do;
+- the configuration (``stickslip.config.check_config``, which ``workflow/rules/common.smk``
+  calls when the workflow starts; ``test_workflow.py`` holds that it does): a config the schema
+  accepts but that cannot work is refused naming every key.
 
 Workflow-level cases (several conditions through the pipeline) belong in a section of their own,
 appended at the end. Every case here works on small synthetic folders in ``tmp_path`` (three runs
@@ -33,6 +36,7 @@ import pytest
 import yaml
 from markupsafe import escape
 
+from stickslip.config import check_config, config_problems
 from stickslip.logs import (
     ConditionInfo,
     LoaderSettings,
@@ -608,3 +612,92 @@ def test_history_moved_away_starts_anew(tmp_path: Path, stage) -> None:
                 params={"history": history})
     assert f"history entry 1 appended to {history}" in log
     assert moved.read_bytes() == b""
+
+
+# =============================================================================================
+# The configuration
+# =============================================================================================
+def _config(**changes) -> dict:
+    """The shipped config validated by the schema (defaults filled in, as Snakemake does), with
+    ``changes`` applied: ``{"continuation.u_min": 7.0}``."""
+    from snakemake.utils import validate
+
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    for path, value in changes.items():
+        *parents, last = path.split(".")
+        node = config
+        for key in parents:
+            node = node.setdefault(key, {})
+        node[last] = value
+    validate(config, str(SCHEMA))  # the schema lets each of these through
+    return config
+
+
+def test_shipped_config_passes() -> None:
+    assert config_problems(_config()) == []
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"continuation.u_min": 7.0},
+     "continuation.u_min (7 V) must be below continuation.u_max (6 V)"),
+    ({"continuation.u_step": 8.0},
+     "continuation.u_step (8 V) is larger than the range continuation.u_max - "
+     "continuation.u_min (6 V): the diagram would have one voltage; lower u_step"),
+    ({"continuation.ds_min": 0.1},
+     "continuation.ds_min (0.1) is larger than continuation.ds_max (0.05): every branch would "
+     "be given up at its first step; lower ds_min"),
+    ({"continuation.seeds": [1.0, 7.5]},
+     "continuation.seeds[1] = 7.5 V is outside [continuation.u_min, continuation.u_max] = "
+     "[0, 6] V; the continuation would skip it without a word: move it inside or remove it"),
+    ({"continuation.amplitude_voltages": [1.0, 3.0, 6.5]},
+     "continuation.amplitude_voltages[2] = 6.5 V is outside [continuation.u_min, "
+     "continuation.u_max] = [0, 6] V; no orbit is computed there"),
+    ({"continuation.u_min": float("nan")},
+     "continuation.u_min (nan V) must be below continuation.u_max (6 V)"),
+    ({"experiment.timeseries_u_c": [2.0, 12.0]},
+     "experiment.timeseries_u_c[1] = 12 V is outside the amplifier's range [amplifier.u_min, "
+     "amplifier.u_max] = [-10, 10] V; choose measured voltages"),
+    ({"loader.gap_factor": float("nan")}, "loader setting 'gap_factor' must be a number > 1, "
+     "got nan"),
+    ({"loader.max_file_mb": float("inf")}, "loader setting 'max_file_mb' must be a number > 0, "
+     "got inf"),
+])
+def test_config_rule_across_keys(changes: dict, message: str) -> None:
+    """Each passes the schema; check_config refuses it naming the key, and only that."""
+    problems = config_problems(_config(**changes))
+    assert len(problems) == 1 and message in problems[0], problems
+    with pytest.raises(ValueError, match=re.escape(f"config: {problems[0]}")):
+        check_config(_config(**changes))
+
+
+def test_config_seeds_checked_against_a_sound_range_only() -> None:
+    """u_min > u_max is one mistake: one message, not one per seed as well."""
+    problems = config_problems(_config(**{"continuation.u_min": 7.0,
+                                          "continuation.seeds": [1.0, 2.0]}))
+    assert problems == ["continuation.u_min (7 V) must be below continuation.u_max (6 V): they "
+                        "are the voltage range of the bifurcation diagrams"]
+
+
+def test_every_config_problem_at_once() -> None:
+    with pytest.raises(ValueError) as info:
+        check_config(_config(**{"amplifier.u_min": 10.0, "continuation.seeds": [9.0]}))
+    lines = str(info.value).splitlines()
+    assert lines == [
+        "config: amplifier.u_min (10 V) must be below amplifier.u_max (10 V): they are the "
+        "amplifier's input range",
+        "config: continuation.seeds[0] = 9 V is outside [continuation.u_min, "
+        "continuation.u_max] = [0, 6] V; the continuation would skip it without a word: move "
+        "it inside or remove it (seeds: [] for none)"]
+
+
+@pytest.mark.parametrize(("key", "value", "said"), [
+    ("max_file_mb", 0, "less than or equal to the minimum of 0"),
+    ("allow_external_links", "yes", "'yes' is not of type 'boolean'"),
+    ("max_file_gb", 1, "'max_file_gb' was unexpected"),
+])
+def test_schema_checks_the_loader_keys(key: str, value, said: str) -> None:
+    from snakemake.exceptions import WorkflowError
+
+    with pytest.raises(WorkflowError) as info:
+        _config(**{f"loader.{key}": value})
+    assert said in str(info.value) or said in str(info.value.args)

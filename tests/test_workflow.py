@@ -107,10 +107,14 @@ def test_invalid_config_stops_snakemake_with_the_key(tmp_path):
 
 
 def test_config_checks_beyond_the_schema(tmp_path):
+    # common.smk calls stickslip.config.check_config (its rules: tests/test_faults.py), which
+    # lists every problem at once
     config = _with("amplifier.u_min", 10.0)
+    config["continuation"]["u_min"] = 7.0
     result = snakemake("-n", cwd=make_workdir(tmp_path / "amp", config))
     assert result.returncode != 0
-    assert "amplifier.u_min (10.0 V) must be below amplifier.u_max" in result.stdout
+    assert "config: amplifier.u_min (10 V) must be below amplifier.u_max" in result.stdout
+    assert "config: continuation.u_min (7 V) must be below continuation.u_max" in result.stdout
 
     config = _with("parameter_sets.odd", {"base": "nominal", "dT_su": 1.0})
     result = snakemake("-n", cwd=make_workdir(tmp_path / "set", config))

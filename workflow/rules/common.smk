@@ -8,11 +8,9 @@ import importlib.util
 import re
 from pathlib import Path
 
+from stickslip.config import check_config
 from stickslip.logs import discover_conditions
 from stickslip.model import PARAMETER_SETS as BUILTIN_PARAMETER_SETS
-from stickslip.model import parameter_set
-
-PARAMETER_FILE_SUFFIXES = (".yaml", ".yml", ".json")
 
 # ---------------------------------------------------------------------------------------------
 # Parameter sets
@@ -21,44 +19,7 @@ PARAMETER_FILE_SUFFIXES = (".yaml", ".yml", ".json")
 PARAMETER_SETS = list(config["parameter_sets"])
 
 
-def check_config(cfg):
-    """Checks the schema cannot express; raise with the key to fix."""
-    amp = cfg["amplifier"]
-    if not amp["u_min"] < amp["u_max"]:
-        raise ValueError(
-            f"config: amplifier.u_min ({amp['u_min']} V) must be below amplifier.u_max "
-            f"({amp['u_max']} V)"
-        )
-    for name, spec in cfg["parameter_sets"].items():
-        if isinstance(spec, str):
-            if spec not in BUILTIN_PARAMETER_SETS and not spec.endswith(
-                PARAMETER_FILE_SUFFIXES
-            ):
-                raise ValueError(
-                    f"config: parameter_sets.{name} = {spec!r} is neither a built-in parameter set "
-                    f"({', '.join(BUILTIN_PARAMETER_SETS)}) nor a parameter file "
-                    f"({', '.join(PARAMETER_FILE_SUFFIXES)})"
-                )
-            # A missing file is an error now: a job whose input cannot be made is otherwise
-            # dropped silently when its output exists, leaving a stale report. Files under
-            # results/ may be made by a rule (an identified parameter set).
-            if (
-                spec not in BUILTIN_PARAMETER_SETS
-                and not spec.startswith("results/")
-                and not Path(spec).is_file()
-            ):
-                raise ValueError(
-                    f"config: parameter_sets.{name}: parameter file {spec!r} not found "
-                    f"(paths are relative to the working directory {Path.cwd()})"
-                )
-        else:
-            # A mapping is resolved now, so that an impossible set fails before any job runs.
-            try:
-                parameter_set(spec, name=name)
-            except ValueError as err:
-                raise ValueError(f"config: parameter_sets.{name}: {err}") from None
-
-
+# Checks the schema cannot express (cross-key rules, files): raise naming every key to fix.
 check_config(config)
 
 

@@ -182,6 +182,9 @@ properties:
                    description: "voltage step of the extended model's diagram [V]"}
 
   amplifier:
+    description: >-
+      the amplifier's input range; u_min < u_max is checked when the workflow starts
+      (stickslip.config.check_config: rules across keys, which a schema cannot express)
     type: object
     additionalProperties: false
     required: [u_min, u_max]
@@ -236,7 +239,9 @@ properties:
         type: array
         items: {type: number}
         default: []
-        description: "voltages of the time-series figure (Fig. 13) [V]; empty: chosen automatically"
+        description: >-
+          voltages of the time-series figure (Fig. 13) [V], inside [amplifier.u_min,
+          amplifier.u_max]; empty: chosen automatically
       timeseries_count: {type: integer, minimum: 1, maximum: 8, default: 4,
                          description: "number of voltages chosen automatically for the time series"}
 
@@ -244,15 +249,19 @@ properties:
     description: >-
       the bifurcation analysis (stickslip.continuation.ContinuationSettings): voltage range,
       resolution and tolerances of the continuation of equilibria and periodic orbits, and the
-      friction variants of Section 4.3
+      friction variants of Section 4.3. Checked across keys when the workflow starts
+      (stickslip.config.check_config): u_min < u_max, u_step <= u_max - u_min,
+      ds_min <= ds_max, seeds and amplitude_voltages inside [u_min, u_max]
     type: object
     additionalProperties: false
     default: {}
     properties:
-      u_min: {type: number, minimum: 0, default: 0.0, description: "lowest voltage [V]"}
-      u_max: {type: number, exclusiveMinimum: 0, default: 6.0, description: "highest voltage [V]"}
+      u_min: {type: number, minimum: 0, default: 0.0,
+              description: "lowest voltage [V], below u_max"}
+      u_max: {type: number, exclusiveMinimum: 0, default: 6.0,
+              description: "highest voltage [V], above u_min"}
       u_step: {type: number, exclusiveMinimum: 0, default: 0.01,
-               description: "largest |du_c| between neighbouring points of a branch [V]"}
+               description: "largest |du_c| between neighbouring points of a branch [V], at most u_max - u_min"}
       omega_step: {type: number, exclusiveMinimum: 0, default: 0.1,
                    description: "resolution in the maximum of omega_l along a branch [rad/s]"}
       rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-11,
@@ -266,7 +275,7 @@ properties:
       ds_max: {type: number, exclusiveMinimum: 0, default: 0.05,
                description: "largest pseudo-arclength step (rad/s and V)"}
       ds_min: {type: number, exclusiveMinimum: 0, default: 1.0e-8,
-               description: "smallest step before a branch is given up"}
+               description: "smallest step before a branch is given up, at most ds_max"}
       fd_step: {type: number, exclusiveMinimum: 0, default: 1.0e-6,
                 description: "relative step of the finite differences (Jacobians, multipliers)"}
       hopf_amplitude: {type: number, exclusiveMinimum: 0, default: 0.02,
@@ -275,7 +284,7 @@ properties:
         type: array
         items: {type: number, minimum: 0}
         default: [1.0]
-        description: "voltages of simulations from rest whose stick-slip cycles start a branch [V]"
+        description: "voltages of simulations from rest whose stick-slip cycles start a branch [V], inside [u_min, u_max]"
       t_return_max: {type: number, exclusiveMinimum: 0, default: 600.0,
                      description: "longest return time of the maps [s]"}
       max_points: {type: integer, minimum: 2, default: 5000,
@@ -291,7 +300,7 @@ properties:
         type: array
         items: {type: number}
         default: [1.0, 3.0]
-        description: "voltages at which the report compares the amplitudes of variants [V]"
+        description: "voltages at which the report compares the amplitudes of variants [V], inside [u_min, u_max]"
       friction_variants:
         description: >-
           groups of variants of the lower-disc friction (Section 4.3), each drawn as one overlay
