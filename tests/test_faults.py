@@ -1,7 +1,8 @@
 """The fault catalogue: one test per case of the README's fault table; each asserts the message
 (file, row/key, what to fix) and that nothing valid was lost or changed.
 
-The table is the README's section "Faults and what happens". Sections of this file:
+The table is the README's section "Faults and what happens"; a test named there must exist here
+(the first section). Sections of this file:
 
 - the loader (``stickslip.logs.load_condition``): a condition folder with one fault beside an
   untouched one; the faulty condition is rejected with exactly that problem, the other loads
@@ -55,6 +56,19 @@ SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 SETTINGS = LoaderSettings(u_range=(-10.0, 10.0))
 FS = 200.0  # Hz
 COUNTS = 2000  # encoder counts per revolution
+
+
+# =============================================================================================
+# The catalogue itself
+# =============================================================================================
+def test_the_readme_table_names_tests_of_this_file() -> None:
+    """Every test the README's fault table names exists here (a renamed test breaks the row)."""
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Faults and what happens", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line]
+    named = {name for row in rows[1:] for name in re.findall(r"`(test_\w+)`", row)}
+    assert len(rows) > 10 and named
+    assert named <= set(globals()), sorted(named - set(globals()))
 
 
 # =============================================================================================
@@ -701,3 +715,4 @@ def test_schema_checks_the_loader_keys(key: str, value, said: str) -> None:
     with pytest.raises(WorkflowError) as info:
         _config(**{f"loader.{key}": value})
     assert said in str(info.value) or said in str(info.value.args)
+
