@@ -31,7 +31,7 @@ rule all:
 
 onsuccess:
     # Said at the end of the run too, not only in the report: nothing was analysed.
-    if not valid_conditions():
+    if not ingested_valid_conditions():
         print(
             f"No valid condition in {RAW}: only the configured parameter sets were analysed. "
             "reports/report.html says why (section 'Measured data')."

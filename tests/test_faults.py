@@ -22,6 +22,7 @@ of 1.5 s at 200 Hz per condition) and takes well under a second.
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import json
 import logging
@@ -33,6 +34,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 from markupsafe import escape
@@ -49,6 +51,16 @@ from stickslip.logs import (
     write_condition,
     write_run_csv,
 )
+from stickslip.report import Section, with_failures
+from stickslip.tracking import ConditionResults, summary_row
+from stickslip.workflow import (
+    FAILED,
+    SKIPPED,
+    failure_of,
+    run_condition_job,
+    split_failed,
+    status_document,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 SCRIPTS = REPO / "workflow" / "scripts"
@@ -62,13 +74,20 @@ COUNTS = 2000  # encoder counts per revolution
 # The catalogue itself
 # =============================================================================================
 def test_the_readme_table_names_tests_of_this_file() -> None:
-    """Every test the README's fault table names exists here (a renamed test breaks the row)."""
+    """Every test the README's fault table names exists: here, or in the test module it names
+    (``test_identify.py::test_...``; a renamed test breaks the row)."""
     readme = (REPO / "README.md").read_text(encoding="utf-8")
     section = readme.split("## Faults and what happens", 1)[1].split("\n## ", 1)[0]
     rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line]
-    named = {name for row in rows[1:] for name in re.findall(r"`(test_\w+)`", row)}
+    named = {m for row in rows[1:] for m in re.findall(r"`((?:test_\w+\.py::)?test_\w+)`", row)}
     assert len(rows) > 10 and named
-    assert named <= set(globals()), sorted(named - set(globals()))
+    missing = []
+    for name in named:
+        module, _, test = name.rpartition("::")
+        where = runpy.run_path(str(REPO / "tests" / module)) if module else globals()
+        if test not in where:
+            missing.append(name)
+    assert not missing, sorted(missing)
 
 
 # =============================================================================================
@@ -716,3 +735,176 @@ def test_schema_checks_the_loader_keys(key: str, value, said: str) -> None:
         _config(**{f"loader.{key}": value})
     assert said in str(info.value) or said in str(info.value.args)
 
+
+
+# =============================================================================================
+# Isolation: one condition's failure is its own (stickslip.workflow.run_condition_job and the
+# readers of its placeholders)
+# =============================================================================================
+_PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _outputs(tmp_path, name="c1"):
+    folder = tmp_path / "results" / "conditions" / name
+    return [folder / "points.json", folder / "continuation.csv", folder / "figures" / "b.png"]
+
+
+def test_a_failing_condition_job_leaves_placeholders_that_say_why(tmp_path):
+    outputs = _outputs(tmp_path)
+
+    def work():
+        raise ZeroDivisionError("the return map has no fixed point")
+
+    record = run_condition_job(work, stage="continuation", outputs=outputs,
+                               log_file="logs/conditions/c1/continue.log", condition="c1")
+    assert record["status"] == FAILED
+    doc = json.loads(outputs[0].read_text())
+    assert doc == record
+    assert doc["message"] == "ZeroDivisionError: the return map has no fixed point"
+    assert doc["log"] == "logs/conditions/c1/continue.log" and doc["stage"] == "continuation"
+    table = pd.read_csv(outputs[1])
+    assert table.loc[0, "status"] == FAILED and "fixed point" in table.loc[0, "message"]
+    assert outputs[2].read_bytes().startswith(_PNG)
+    assert failure_of(outputs[0]) == record
+
+
+def test_a_job_after_a_failure_does_not_run_and_says_which_stage_failed(tmp_path):
+    upstream = tmp_path / "params.json"
+    upstream.write_text(json.dumps(status_document(
+        FAILED, "identification", "no motion: the lower disc never moves", "logs/id.log")))
+    ran = []
+    outputs = _outputs(tmp_path)
+    record = run_condition_job(lambda: ran.append(1), stage="continuation", outputs=outputs,
+                               log_file="x.log", condition="c1", upstream=[upstream])
+    assert not ran
+    assert record["status"] == SKIPPED
+    assert "identification stage failed" in record["message"]
+    assert "no motion" in record["message"] and record["log"] == "logs/id.log"
+
+
+def test_a_job_that_succeeds_writes_its_own_outputs(tmp_path):
+    out = _outputs(tmp_path)[0]
+    out.parent.mkdir(parents=True)
+    assert run_condition_job(lambda: out.write_text('{"A": 1}'), stage="s", outputs=[out],
+                             log_file=None, condition="c1") is None
+    assert json.loads(out.read_text()) == {"A": 1} and failure_of(out) is None
+
+
+def test_failures_are_split_off_and_shown_in_their_section(tmp_path):
+    good, bad = tmp_path / "good" / "discrepancy.json", tmp_path / "bad" / "discrepancy.json"
+    for path, doc in ((good, {"verdict": ["none"]}),
+                      (bad, status_document(SKIPPED, "discrepancy", "not run: x", "l.log"))):
+        path.parent.mkdir()
+        path.write_text(json.dumps(doc))
+    ok, failed = split_failed([good, bad])
+    assert ok == [str(good)] and set(failed) == {"bad"}
+    section = with_failures(Section("What the model gets wrong", anchor="discrepancy"), failed,
+                            "discrepancy")
+    text = json.dumps(section.to_dict())
+    assert "Condition: bad" in text and "not run: x" in text and "l.log" in text
+
+
+def test_the_summary_row_of_a_condition_that_could_not_be_identified():
+    failed = {"name": "c1", "status": "failed", "stage": "identification",
+              "message": "c1 cannot be identified: no motion"}
+    skipped = status_document(SKIPPED, "continuation", "not run", "l.log")
+    record = {"valid": True, "checksum": "ab", "info": {"normal_force_N": 20.5,
+                                                        "temperature_C": [25, 30]}}
+    row = summary_row("c1", ConditionResults(record, failed, failed, skipped,
+                                             {"no_vibration_above": {"value": 3.8}}, skipped))
+    assert row["failures"] == "identification: failed;continuation: skipped"
+    assert row["E_experiment_V"] == "3.8" and row["verdict"] == "" and row["u_E_V"] == ""
+    assert not any(key.endswith("_ci95_low") for key in row)
+
+
+@pytest.mark.parametrize("doc", [{"status": "identified", "parameters": {}},
+                                 {"verdict": ["none"]}, {"status": "undetermined"}])
+def test_a_result_is_not_a_failure(doc):
+    assert failure_of(doc) is None
+
+
+# =============================================================================================
+# Workflow: a good condition beside bad ones, then no valid condition at all
+# =============================================================================================
+@pytest.fixture(scope="module")
+def fault_run(tmp_path_factory):
+    """One small workflow run (tests/conftest.py's helpers) on a short virtual-set-up condition
+    ``good``, beside ``noise`` (its runs with angles of +-3 counts of noise: passes the loader,
+    cannot be identified) and an invalid folder named ``model`` (the name of a results
+    folder); cheap settings (no output-error stage, no simulations)."""
+    from conftest import e2e_config, make_workdir, snakemake
+
+    from stickslip import rig
+    from stickslip.model import NOMINAL
+
+    config = e2e_config()
+    config["parameter_sets"] = {"nominal": "nominal"}
+    config["identification"] = {**config.get("identification", {}), "output_error": False,
+                                "bootstrap": 20}
+    workdir = make_workdir(tmp_path_factory.mktemp("faults") / "run", config, conditions=())
+    raw = workdir / "data" / "raw"
+    info = ConditionInfo(id="good", normal_force_N=20.5, temperature_C=(25.0, 30.0),
+                         lubricant="ondina oil 68", known={"k_m": NOMINAL.k_m})
+    protocol = rig.Protocol(staircase_levels=(0.5, 1.0, 2.0, 3.0), staircase_dwell_s=8.0,
+                            constant_u=(1.5,), constant_duration_s=20.0,
+                            steady_u_c=(1.0, 4.5), steady_duration_s=25.0, spin_up_s=4.0)
+    runs = [r.run for r in rig.record_condition(rig.ConditionSpec(info, NOMINAL), rig.Sensing(),
+                                                protocol, 3)]
+    write_condition(raw / "good", info, runs, float_format="%.6f")
+    q, rng = 2 * np.pi / 2000, np.random.default_rng(0)
+    noisy = [dataclasses.replace(r, theta_u=q * rng.integers(-3, 4, r.t.size),
+                                 theta_l=q * rng.integers(-3, 4, r.t.size)) for r in runs]
+    write_condition(raw / "noise", dataclasses.replace(info, id="noise"), noisy,
+                    float_format="%.6f")
+    (raw / "model").mkdir()
+    (raw / "model" / "condition.yaml").write_text("id: model\n")
+    load_condition(raw / "noise", SETTINGS)  # the loader accepts it
+    first = snakemake("--cores", "2", cwd=workdir, timeout=900)
+    empty = workdir / "only_invalid"
+    empty.mkdir()
+    shutil.copytree(raw / "model", empty / "model")
+    report = workdir / "reports" / "report.html"
+    before = report.read_text() if report.exists() else ""
+    second = snakemake("--cores", "2", "--config", f"raw={empty}", cwd=workdir, timeout=900)
+    return SimpleNamespace(workdir=workdir, first=first, second=second, first_report=before,
+                           report=report.read_text() if report.exists() else "")
+
+
+def test_a_condition_that_cannot_be_identified_beside_a_good_one(fault_run) -> None:
+    run, w = fault_run, fault_run.workdir
+    assert run.first.returncode == 0, run.first.stdout
+    html = run.first_report
+    failed = json.loads((w / "results/conditions/noise/params.json").read_text())
+    assert failed["status"] == "failed" and "no motion" in failed["message"]
+    assert failed["log"] == "logs/identification/identify_models.log"
+    skipped = json.loads((w / "results/conditions/noise/discrepancy.json").read_text())
+    assert skipped["status"] == "skipped" and "identification stage failed" in skipped["message"]
+    # The report renders every section; the noise condition's say what failed and why.
+    assert "Condition: noise" in html and str(escape("no motion")) in html
+    assert "logs/identification/identify_models.log" in html
+    good = json.loads((w / "results/conditions/good/params.json").read_text())
+    assert good["status"] == "identified" and good["parameters"]["T_sl"]["value"] > 0
+    assert "verdict" in json.loads((w / "results/conditions/good/discrepancy.json").read_text())
+    summary = pd.read_csv(w / "results/summary.csv", dtype=str, keep_default_na=False)
+    rows = summary.set_index("condition")
+    assert rows.loc["noise", "failures"].startswith("identification: failed")
+    assert rows.loc["good", "failures"] == "" and rows.loc["good", "T_sl"] != ""
+
+
+def test_a_condition_named_like_a_results_folder_deletes_nothing(fault_run) -> None:
+    w = fault_run.workdir
+    assert fault_run.first.returncode == 0
+    record = json.loads((w / "results/conditions/model/ingest.json").read_text())
+    assert not record["valid"] and "runs.csv" in " ".join(record["problems"])
+    for name in ("thresholds.json", "points.json", "continuation.csv", "bifurcation.png"):
+        assert (w / "results/model/nominal" / name).stat().st_size > 0, name
+
+
+def test_no_valid_condition_ends_with_a_message_and_a_report_that_says_so(fault_run) -> None:
+    second = fault_run.second
+    assert second.returncode == 0, second.stdout
+    assert "No valid condition in" in second.stdout
+    html = fault_run.report
+    assert html != fault_run.first_report  # not the stale report of the first run
+    assert "Condition: good" not in html and "REJECTED" in html
+    assert "No valid condition" in html

@@ -610,8 +610,7 @@ def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
         A_up, y_up = A[:n_up][:, upper_cols], y[:n_up]
         groups_up = _blocks(up, settings.bootstrap_block_s)
         reps = [np.linalg.lstsq(A_up[iu], y_up[iu], rcond=None)[0] for iu in (
-            np.concatenate([groups_up[k] for k in rng.integers(0, len(groups_up),
-                                                               len(groups_up))])
+            _resample(groups_up, up, rng)
             for _ in range(settings.bootstrap if bootstrap is None else bootstrap))]
         values, ses = [], []
         for c in range(nc):
@@ -708,10 +707,7 @@ def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
     def replicates(z, x_lo_cols, A_lo, y_lo, n_rep):
         reps = []
         for _ in range(n_rep):
-            iu = np.concatenate([groups_up[k] for k in rng.integers(0, len(groups_up),
-                                                                     len(groups_up))])
-            il = np.concatenate([groups_lo[k] for k in rng.integers(0, len(groups_lo),
-                                                                     len(groups_lo))])
+            iu, il = _resample(groups_up, up, rng), _resample(groups_lo, lo, rng)
             xb = np.zeros(lin.size)
             xb[upper_cols] = np.linalg.lstsq(A_up[iu], y_up[iu], rcond=None)[0]
             xb[x_lo_cols] = np.linalg.lstsq(A_lo[il], y_lo[il], rcond=None)[0]
@@ -781,7 +777,23 @@ def _stribeck_indistinct(A_lo: FloatArray, cols: Sequence[int], lin: _Layout, c:
 def _blocks(win: _Windows, block_s: float) -> list[npt.NDArray[np.int64]]:
     """Bootstrap blocks: the windows of one slip phase within ``block_s`` of each other."""
     key = win.segment * 10**6 + np.floor(win.t_mid / block_s).astype(np.int64)
-    return [np.flatnonzero(key == k) for k in np.unique(key)]
+    order = np.argsort(key, kind="stable")
+    cuts = np.flatnonzero(np.diff(key[order])) + 1
+    return np.split(order, cuts) if key.size else []
+
+
+def _resample(blocks: Sequence[npt.NDArray[np.int64]], win: _Windows,
+              rng: np.random.Generator) -> npt.NDArray[np.int64]:
+    """One bootstrap replicate's windows: blocks drawn with replacement within each stratum of
+    condition and slip direction (a replicate without the few windows of one direction would
+    not determine that direction's level, and its pseudo-inverse guess would inflate the
+    spread of every replicate's estimates)."""
+    strata: dict[tuple[int, float], list[int]] = {}
+    for k, b in enumerate(blocks):
+        strata.setdefault((int(win.condition[b[0]]), float(win.direction[b[0]])), []).append(k)
+    picks = [blocks[k] for members in strata.values()
+             for k in rng.choice(members, size=len(members))]
+    return np.concatenate(picks) if picks else np.zeros(0, np.int64)
 
 
 def _grid_start(residual, z0, nl: _Layout, nc: int):
@@ -1540,14 +1552,21 @@ def _output_error(prepared, names, cond_index, known, ee, settings) -> Identific
     undetermined = null_directions(np.sqrt(np.clip(w, 0.0, None))[:, None] * Q.T, lay.labels)
     cov = to_physical @ (s2 * np.linalg.pinv(S_i.sum(axis=0))) @ to_physical.T
     se_jac = np.sqrt(np.clip(np.diag(cov), 0, None))
-    # Block bootstrap over segments (one per slip phase: cycles), stratified by condition:
-    # each replicate resamples whole segments and takes one Gauss-Newton step from the optimum
-    # on them. (Resampling whole runs instead would drop, in some replicates, the only run that
-    # determines a parameter, e.g. the negative staircase for the upper disc's asymmetry.)
+    # Block bootstrap over segments (one per slip phase: cycles), stratified by condition and
+    # by the upper disc's direction: each replicate resamples whole segments and takes one
+    # Gauss-Newton step from the optimum on them. (Resampling whole runs, or segments across
+    # directions, would leave some replicates without the few segments that determine a
+    # parameter, e.g. the negative staircase for the upper disc's asymmetry: their step is a
+    # pseudo-inverse's guess, and one such replicate inflates the spread of all.)
     rng = np.random.default_rng(settings.seed)
+    strata: dict[tuple[int, float], list[int]] = {}
+    for i, seg in enumerate(segments):
+        direction = float(np.sign(seg.theta_u[-1] - seg.theta_u[0]))
+        strata.setdefault((seg.condition, direction), []).append(i)
     reps = []
     for _ in range(settings.bootstrap):
-        pick = np.concatenate([rng.choice(group, size=len(group)) for group in by_cond])
+        pick = np.concatenate([rng.choice(group, size=len(group))
+                               for group in strata.values()])
         reps.append(to_physical @ (g - np.linalg.lstsq(S_i[pick].sum(axis=0),
                                                        g_i[pick].sum(axis=0), rcond=None)[0]))
     se_boot = np.std(np.array(reps), axis=0, ddof=1) if reps else np.full(n_g, np.nan)

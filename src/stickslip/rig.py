@@ -131,6 +131,10 @@ class Protocol:
         if unknown or not self.steady_starts:
             raise ValueError(f"protocol: steady_starts must be a non-empty subset of "
                              f"('rest', 'spun_up'), got {self.steady_starts!r}")
+        low = [u for u in self.steady_u_c if abs(u) >= abs(self.spin_up_u)]
+        if "spun_up" in self.steady_starts and low:
+            raise ValueError(f"protocol: spin_up_u = {self.spin_up_u} V does not spin up to "
+                             f"u_c = {low} V (a spin-up is a higher voltage before the step)")
 
 
 @dataclass(frozen=True, slots=True)

@@ -68,8 +68,18 @@ def valid_conditions():
     return valid
 
 
+def ingested_valid_conditions():
+    """The conditions whose ingest record exists and says valid (outside the DAG: e.g. at the
+    end of a run)."""
+    import json
+
+    records = (Path(f"results/conditions/{name}/ingest.json") for name in CONDITIONS)
+    return [p.parent.name for p in records
+            if p.is_file() and json.loads(p.read_text()).get("valid")]
+
+
 def valid_ingest_records(wildcards):
-    return [f"results/{name}/ingest.json" for name in valid_conditions()]
+    return [f"results/conditions/{name}/ingest.json" for name in valid_conditions()]
 
 
 def valid_condition_folders(wildcards):
