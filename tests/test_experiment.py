@@ -8,7 +8,11 @@ periods within the sensing resolution that the analysis reports for the run (``o
 fraction of time within 2.5 encoder counts of the stick position (what a plateau of the reading
 can include). Robustness: 100 Hz and 1 kHz, a 500 counts/rev encoder, 20 mV amplifier noise, a
 noisy logged voltage, non-uniform sampling, continuous (unquantised) angles, negative voltages;
-runs too short to settle report ``settled = False`` with a reason.
+runs too short to settle report ``settled = False`` with a reason. Short records: a transient
+that still decays at the end of the record is an extrapolated equilibrium whose decay rate is
+-Re lambda of the model's linearisation (stickslip.thresholds.jacobian) at the model's
+equilibrium, never a cycle; synthetic signals with a known envelope for a converging cycle, a
+growing oscillation and one whose decay is not measurable.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
+from stickslip import experiment
 from stickslip.experiment import (
     COLUMNS,
     ExperimentSettings,
@@ -46,6 +51,7 @@ from stickslip.model import NOMINAL
 from stickslip.report import Section
 from stickslip.rig import ConditionSpec, Effect, Protocol, Sensing, record_condition
 from stickslip.simulate import State, VoltageSchedule, simulate
+from stickslip.thresholds import equilibrium_branch, jacobian
 
 INFO = ConditionInfo(id="exp", normal_force_N=20.5, temperature_C=(25.0, 30.0),
                      lubricant="ondina oil 68", known={"k_m": NOMINAL.k_m})
@@ -249,10 +255,11 @@ def test_condition_summary_finds_the_boundary_and_the_coexistence(nominal_runs, 
     assert "(3.8, 4.5]" in "\n".join(section.blocks)
 
 
-def _row(u, start, regime, settled=True):
+def _row(u, start, regime, settled=True, extrapolated=False):
     return {"run": f"{u}-{start}", "u_c": u, "start": start, "regime": regime, "settled": settled,
             "settle_reason": "" if settled else "not settled: too short", "omega_mean": 1.0,
-            "omega_max": np.nan, "omega_min": np.nan, "period": np.nan}
+            "omega_max": np.nan, "omega_min": np.nan, "period": np.nan,
+            "extrapolated": extrapolated}
 
 
 def test_summary_brackets_respect_unsettled_runs_and_the_grid_ends():
@@ -267,6 +274,9 @@ def test_summary_brackets_respect_unsettled_runs_and_the_grid_ends():
     assert coex["value"] == [2.0, 2.0]
     assert coex["lower_edge"] == [1.0, 2.0] and coex["upper_edge"] == [2.0, 4.0]
     assert [u["run"] for u in summary["unsettled"]] == ["3.0-spun_up"]
+    # Nothing extrapolated here; the counts are those of the settled runs behind each result.
+    assert (nov["runs"], nov["extrapolated_runs"]) == (4, 0)  # 2.0 V (both), 4.0 V (both)
+    assert (coex["runs"], coex["extrapolated_runs"]) == (6, 0)  # 1.0, 2.0 and 4.0 V
 
     vibrating = summarise(pd.DataFrame([_row(u, "rest", "stick_slip") for u in (1.0, 2.0)]))
     assert vibrating["no_vibration_above"]["value"] is None
@@ -363,3 +373,114 @@ def test_settings_are_checked():
     with pytest.raises(ValueError, match="velocity_window_s"):
         ExperimentSettings(velocity_window_s=-1.0)
     assert ExperimentSettings.from_mapping({"min_cycles": 3, "timeseries_u_c": []}).min_cycles == 3
+
+
+# -- short records: decaying and converging oscillations ----------------------------------------
+def _truncated(run: Run, seconds: float) -> Run:
+    """The run as if its log had stopped ``seconds`` after the last change of u."""
+    t_step = 0.0 if run.start == "rest" else protocol().spin_up_s
+    keep = run.t <= t_step + seconds + 1e-9
+    return dataclasses.replace(run, t=run.t[keep], u=run.u[keep], theta_u=run.theta_u[keep],
+                               theta_l=run.theta_l[keep])
+
+
+def test_a_decaying_transient_above_C_is_an_extrapolated_equilibrium_at_the_linear_rate(
+        nominal_runs):
+    # 4.5 V lies above the fold E (3.83 V for Table 1): the isolated equilibrium is the only
+    # steady state, and 30 s after the step the oscillation still decays (peak to peak ~0.4
+    # rad/s, above the resolution): the record holds no constant velocity.
+    for run in [r for r in steady(nominal_runs) if r.u_c == 4.5]:
+        st = analyse_run(_truncated(run, 30.0))
+        assert st.settled and st.regime == "equilibrium" and st.extrapolated, st.settle_reason
+        assert "extrapolated" in st.settle_reason and "decays at" in st.settle_reason
+        row = st.row()
+        # The truth, independently: the model's equilibrium at the commanded (DAC) voltage and
+        # the decay rate of its linearisation there (eq. 1; the slow complex pair).
+        omega_eq = float(equilibrium_branch(NOMINAL, [float(run.u[-1])])["omega_eq"].iloc[0])
+        rate = -float(np.max(np.linalg.eigvals(jacobian(NOMINAL, omega_eq)).real))
+        assert abs(row["decay_rate"] - rate) <= 3.0 * row["decay_rate_se"], (row, rate)
+        assert abs(row["omega_mean"] - omega_eq) <= 3.0 * row["omega_mean_se"], (row, omega_eq)
+        assert row["omega_mean_se"] < st.resolution.velocity  # precise, and says how precise
+        assert math.isnan(row["omega_max"]) and row["n_cycles"] == 0
+
+
+def test_a_decaying_transient_is_never_a_cycle(nominal_runs):
+    # Near the end of the decay, two cycles may agree within the resolution (the change per
+    # cycle falls below it): the envelope over all extrema since the step still decays, so
+    # whatever the record length, the run is an equilibrium, never a cycle.
+    runs = [r for r in steady(nominal_runs) if r.u_c == 4.5]
+    for run in runs:
+        for seconds in (28.0, 34.0, 38.0, 40.0, 46.0, 48.0, 54.0):
+            st = analyse_run(_truncated(run, seconds))
+            where = f"{run.start}, {seconds} s: {st.settle_reason}"
+            assert st.regime == "equilibrium", where
+            omega_eq = float(equilibrium_branch(NOMINAL, [float(run.u[-1])])["omega_eq"].iloc[0])
+            bound = 3.0 * st.row()["omega_mean_se"] if st.extrapolated else st.resolution.velocity
+            assert abs(st.omega_mean - omega_eq) <= bound, where
+
+
+def _synthetic(omega, duration=30.0, rate_Hz=200.0, counts=2000) -> Run:
+    """A steady-state run whose lower-disc velocity is ``omega(t)`` [rad/s], read by an encoder
+    of ``counts`` per revolution at ``rate_Hz``."""
+    fine = np.arange(0.0, duration + 1e-9, 1e-4)
+    w = omega(fine)
+    theta = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * 1e-4)])
+    t = np.arange(0.0, duration + 1e-9, 1.0 / rate_Hz)
+    q = 2 * np.pi / counts
+    reading = q * np.floor(np.interp(t, fine, theta) / q + 0.37)
+    return Run(run="synthetic", file="synthetic.csv", purpose="steady_state", start="rest", t=t,
+               u=np.full(t.size, 2.0), theta_u=reading.copy(), theta_l=reading, u_c=2.0)
+
+
+OMEGA_T = 1.37  # [rad/s] the set-up's torsional frequency (period 4.6 s)
+
+
+def test_a_converging_cycle_is_recognised_with_its_limit():
+    # Amplitude (half peak to peak) 0.5 + 2 exp(-0.06 t) rad/s about 5 rad/s: after 30 s it is
+    # still 0.17 rad/s above its limit and changes by ~0.04 rad/s per cycle (beyond 2 dw).
+    level, limit, a, rate = 5.0, 0.5, 2.0, 0.06
+    st = analyse_run(_synthetic(
+        lambda t: level + (limit + a * np.exp(-rate * t)) * np.cos(OMEGA_T * t)))
+    assert st.settled and st.regime == "cycle" and st.extrapolated, st.settle_reason
+    row = st.row()
+    assert abs(row["decay_rate"] - rate) <= 3.0 * row["decay_rate_se"], row
+    assert st.decay is not None and abs(st.decay.limit - limit) <= 3.0 * st.decay.limit_se
+    dw = st.resolution.velocity
+    assert abs(st.omega_max - (level + limit)) <= 3.0 * st.decay.limit_se + dw
+    assert abs(st.omega_min - (level - limit)) <= 3.0 * st.decay.limit_se + dw
+    assert st.period == pytest.approx(2 * np.pi / OMEGA_T, rel=0.01)
+
+
+def test_runs_whose_limit_cannot_be_decided_stay_not_settled():
+    # A growing oscillation: no limit within the record.
+    st = analyse_run(_synthetic(lambda t: 5.0 + 0.05 * np.exp(0.05 * t) * np.cos(OMEGA_T * t)))
+    assert not st.settled and st.regime == "" and "still grows" in st.settle_reason
+    # An oscillation of 1 rad/s whose amplitude jitters by 30 % from half-cycle to half-cycle
+    # without a trend (irregular: no limit cycle; too large for noise on 2 rad/s): its decay rate
+    # is not measurable, whatever the draw.
+    for seed in range(3):
+        jitter = 1.0 + 0.3 * np.random.default_rng(seed).standard_normal(40)
+        run = _synthetic(lambda t, j=jitter: 2.0 + np.interp(
+            t, np.arange(j.size) * np.pi / OMEGA_T, j) * np.cos(OMEGA_T * t))
+        st = analyse_run(run)
+        assert not st.settled and not st.extrapolated, st.settle_reason
+        assert "no measurable decay" in st.settle_reason, st.settle_reason
+        assert math.isnan(st.omega_mean) and np.isfinite(st.row()["decay_rate_se"])
+
+
+def test_summary_counts_the_extrapolated_runs_behind_its_brackets():
+    rows = [_row(1.0, s, "stick_slip") for s in ("rest", "spun_up")]
+    rows += [_row(2.0, "rest", "stick_slip"),
+             _row(2.0, "spun_up", "equilibrium", extrapolated=True)]
+    rows += [_row(3.0, s, "equilibrium", extrapolated=True) for s in ("rest", "spun_up")]
+    rows += [_row(4.0, s, "equilibrium") for s in ("rest", "spun_up")]
+    summary = summarise(pd.DataFrame(rows))
+    nov = summary["no_vibration_above"]
+    assert (nov["lower_bound"], nov["upper_bound"]) == (2.0, 3.0)  # the extrapolated runs count
+    assert (nov["runs"], nov["extrapolated_runs"]) == (6, 3)
+    coex = summary["coexistence"]
+    assert coex["value"] == [2.0, 2.0] and coex["upper_edge"] == [2.0, 3.0]
+    assert (coex["runs"], coex["extrapolated_runs"]) == (6, 3)
+    assert summary["extrapolated_runs"] == 3
+    # ... and the report says so.
+    assert "3 of 6 runs behind it extrapolated" in experiment._boundary_text(nov)

@@ -56,7 +56,8 @@ extreme sample; 0 when the minimum is at rest), time at rest and mean speed. A r
 the very end of the record still closes the last cycle.
 
 **6. End of the transient, from the signal.** Two steady states are possible; each is tested
-backwards from the end of the record.
+backwards from the end of the record. When the record ends before either is reached, the limit
+of a decaying oscillation is extrapolated from its envelope (the third item).
 
 - *Periodic.* The trailing cycles agree with the median of the last three: maxima and minima
   within ``tolerance_factor * dw``, periods within ``tolerance_factor`` times their time
@@ -83,9 +84,37 @@ backwards from the end of the record.
   the revolution), not a torsional vibration: it is reported as an equilibrium, with the ripple
   in ``settle_reason``.
 
-If neither holds, the run is *not settled*: ``settled = false``, an empty ``regime``, no measured
-values, and ``settle_reason`` says why (too short, the cycles still change, the oscillation still
-decays, the string still winds while the lower disc rests, ...). Nothing is forced into a regime.
+- *A decaying oscillation* (:class:`Decay`). Above the Hopf point C the isolated equilibrium is
+  stable and a perturbation decays as a damped oscillation at the torsional frequency, with rate
+  ``-Re lambda`` of the linearisation (slow near C): a short record may end long before the
+  velocity stays within the resolution. The alternating maxima and minima of ``omega_l`` after
+  the last stick phase (prominence ``>= A``, parabolic vertices) are fitted by
+  ``e_k = level + s_k (limit + a exp(-rate t_k))`` (``s_k = +1`` for maxima, ``-1`` for minima),
+  with ``limit = 0`` for a decay to an equilibrium, ``limit > 0`` for an amplitude that converges
+  to a limit cycle. Each model is fitted to the last ``min_decay_extrema`` extrema and extended
+  backwards while the next earlier extremum lies within ``crit`` standard deviations of the
+  fit's prediction, so that the early, large swings that visit the negative-damping range (or
+  stick) are left out. Standard errors come from the fit's Jacobian, with the error of one
+  extremum the larger of the residual standard deviation and the quantisation's ``dw/sqrt(3)``;
+  ``crit`` is the Student-t quantile of the two-sided level ``decay_level`` (0.27 %: 3 standard
+  errors for many extrema) for the fit's degrees of freedom. The limit is a *cycle* when the
+  limit amplitude and the rate are both significantly > 0, the cycle model explains at least as
+  many extrema, its peak-to-peak amplitude reaches ``A``, the extrema scatter about the fit by
+  less than ``max_scatter`` of it (else: a noise-driven oscillation) and the record ends on it;
+  otherwise, an *equilibrium* at ``level`` when the rate is significantly > 0 and the record's
+  end stays inside the fitted envelope (within ``tolerance_factor * dw``). A rate within
+  ``crit`` standard errors of 0, a growing amplitude, fewer than ``min_decay_extrema`` extrema:
+  not settled. Such a run is ``extrapolated``; ``settle_reason`` says what was extrapolated from
+  what (rate ± standard error, the fitted amplitude at the first and last extremum used, how
+  many extrema over how long, the limit ± its standard error). The same fit keeps a decaying
+  transient from being called a ``cycle``: cycles without stick that agree within the
+  resolution are rejected when their envelope (over all extrema since the last stick) decays
+  to an equilibrium or grows.
+
+If none holds, the run is *not settled*: ``settled = false``, an empty ``regime``, no measured
+values, and ``settle_reason`` says why (too short, the cycles still change, the decay is not
+measurable, the string still winds while the lower disc rests, ...). Nothing is forced into a
+regime.
 
 **7. Regimes.** ``stuck``: constant velocity with the lower disc at rest over the whole steady
 part (within two counts) and the upper disc turning slower than its velocity resolution: the
@@ -96,7 +125,10 @@ the lower disc at rest in every cycle (branch p2). ``cycle``: periodic without r
 cycle without stick).
 
 **8. Measured values** over the steady part (:data:`COLUMN_DOCS`): ``omega_mean`` = angle
-travelled / time, for every regime (the paper's ``x`` for equilibria); ``omega_max``,
+travelled / time, for every regime (the paper's ``x`` for equilibria; an extrapolated
+equilibrium: the fitted ``level``, with ``omega_mean_se``, not the mean over a decaying record;
+an extrapolated cycle: ``level -+ limit`` as its extremes, twice the mean interval between
+extrema as its period; the steady part is then the fitted part); ``omega_max``,
 ``omega_min`` = means over the steady cycles of their maxima and minima (the paper's ``o``; empty
 for equilibria); ``period`` and ``period_std`` = mean and standard deviation of the cycle periods;
 ``stick_fraction`` = mean over cycles of (time at rest / period), 1 when stuck, 0 for an
@@ -115,6 +147,8 @@ different regimes (in practice: the two starts), with brackets for its edges bet
 neighbouring grid voltages at which all runs settled and agree. The resolution of each is the
 width of its widest bracket, i.e. the local spacing of the ``u_c`` grid; with no co-existence
 observed, the largest grid spacing bounds the width of an interval that could have been missed.
+Extrapolated runs count as settled; each result says how many of the settled runs at the
+voltages it rests on (``runs``) are extrapolated (``extrapolated_runs``).
 """
 
 from __future__ import annotations
@@ -132,8 +166,10 @@ import numpy.typing as npt
 import pandas as pd
 from matplotlib.figure import Figure
 from scipy.ndimage import maximum_filter1d, median_filter, minimum_filter1d
+from scipy.optimize import least_squares
 from scipy.signal import find_peaks, savgol_coeffs, savgol_filter
 from scipy.stats import kendalltau
+from scipy.stats import t as student_t
 
 from .logs import Condition, Run
 from .plotting import COLORS, label, new_figure, save_figure, style
@@ -203,6 +239,15 @@ COLUMN_DOCS: dict[str, tuple[str, str]] = {
     "velocity_window": ("s", "window W of the velocity estimate"),
     "omega_resolution": ("rad/s", "velocity resolution dw: largest quantisation error of omega"),
     "period_resolution": ("s", "time resolution of one period (mean over the steady cycles)"),
+    "extrapolated": ("", "whether regime and values are the limit of a decaying (or converging) "
+                     "oscillation fitted to the extrema, not yet reached within the record "
+                     "(settle_reason says from what)"),
+    "decay_rate": ("1/s", "rate at which the amplitude of the oscillation after the last stick "
+                   "decays towards its limit (near an equilibrium: -Re lambda of eq. 1 "
+                   "linearised; negative: growing); empty when no decay fit was made"),
+    "decay_rate_se": ("1/s", "standard error of decay_rate"),
+    "omega_mean_se": ("rad/s", "standard error of an extrapolated omega_mean (the level the "
+                      "decay fit converges to); empty when omega_mean is measured"),
 }
 COLUMNS: tuple[str, ...] = tuple(COLUMN_DOCS)
 
@@ -252,6 +297,14 @@ class ExperimentSettings:
         Default 2.
     min_steady_s : float
         ... and at least this long [s]. Default 5 s, about one torsional period of the set-up.
+    decay_level : float
+        Two-sided significance level of the decay fit's tests [-]: a decay rate, a limit
+        amplitude or a change of the decay counts when it differs from 0 by more than the
+        Student-t quantile of this level (for the fit's degrees of freedom) times its standard
+        error. Default 0.0027, i.e. 3 standard errors for many extrema.
+    min_decay_extrema : int
+        Fewest extrema (maxima and minima) of a decay fit. Default 6 (three periods): the fit
+        with a limit amplitude has 4 parameters, so 2 degrees of freedom remain.
     """
 
     velocity_window_s: float = 0.4
@@ -263,14 +316,22 @@ class ExperimentSettings:
     min_cycles: int = 2
     min_steady_periods: float = 2.0
     min_steady_s: float = 5.0
+    decay_level: float = 0.0027
+    min_decay_extrema: int = 6
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name == "min_cycles":
-                if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            if f.name in ("min_cycles", "min_decay_extrema"):
+                least = 1 if f.name == "min_cycles" else 5
+                if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                    raise ValueError(f"experiment setting {f.name!r} must be an integer >= "
+                                     f"{least}, got {value!r}")
+            elif f.name == "decay_level":
+                if isinstance(value, bool) or not isinstance(value, int | float) or not (
+                        0.0 < value < 1.0):
                     raise ValueError(
-                        f"experiment setting 'min_cycles' must be an integer >= 1, got {value!r}")
+                        f"experiment setting 'decay_level' must be in (0, 1), got {value!r}")
             elif isinstance(value, bool) or not isinstance(value, int | float) or not (
                     math.isfinite(value) and value > 0):
                 raise ValueError(
@@ -376,13 +437,15 @@ class SteadyState:
     period_resolution: float
     resolution: Resolution
     cycles: tuple[Cycle, ...] = ()
+    extrapolated: bool = False
+    decay: Decay | None = None
     t: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
     omega_l: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
     rest_l: BoolArray = field(default_factory=lambda: np.zeros(0, bool), repr=False)
 
     def row(self) -> dict[str, Any]:
         """The run's row of ``experiment.csv`` (:data:`COLUMNS`)."""
-        r = self.resolution
+        r, d = self.resolution, self.decay
         return {
             "run": self.run, "u_c": self.u_c, "start": self.start, "regime": self.regime,
             "omega_mean": self.omega_mean, "omega_max": self.omega_max,
@@ -394,6 +457,10 @@ class SteadyState:
             "settled_duration": self.settled_duration, "angle_step": r.angle_step,
             "sample_interval": r.sample_interval, "velocity_window": r.velocity_window,
             "omega_resolution": r.velocity, "period_resolution": self.period_resolution,
+            "extrapolated": self.extrapolated,
+            "decay_rate": math.nan if d is None else d.rate,
+            "decay_rate_se": math.nan if d is None else d.rate_se,
+            "omega_mean_se": d.level_se if self.extrapolated and d is not None else math.nan,
         }
 
 
@@ -782,6 +849,240 @@ def _revolution_locked(periodic: _Verdict, t: FloatArray, theta: FloatArray,
 
 
 # ---------------------------------------------------------------------------------------------
+# A decaying (or converging) oscillation: the envelope of its extrema
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class Decay:
+    """The envelope fit of the oscillation after the last stick phase (module docstring, 6).
+
+    The extrema ``e_k`` at ``t_k`` (``s_k = +1`` maxima, ``-1`` minima) of the fitted part obey
+    ``e_k = level + s_k (limit + a exp(-rate (t_k - end)))``; ``limit = 0`` for an equilibrium.
+
+    Attributes
+    ----------
+    regime : str
+        ``equilibrium`` (the oscillation decays to a constant velocity), ``cycle`` (its amplitude
+        converges to a limit cycle without stick) or ``""`` (undecided; ``reason`` says why).
+    reason : str
+        What was fitted to what, and what it converges to (or why nothing can be said).
+    rate, rate_se : float
+        Decay rate of the amplitude towards its limit and its standard error [1/s] (negative:
+        growing); near an equilibrium ``rate = -Re lambda`` of the linearisation.
+    level, level_se : float
+        The velocity the oscillation converges to (mid-level of a limit cycle) [rad/s].
+    limit, limit_se : float
+        Half the peak-to-peak amplitude of the limit [rad/s] (0 for an equilibrium).
+    start, end : float
+        Log times of the first and last extremum fitted [s].
+    n_extrema : int
+        Extrema fitted.
+    amplitude_start, amplitude_end : float
+        Fitted peak-to-peak amplitude at ``start`` and ``end`` [rad/s].
+    half_period : float
+        Mean interval between consecutive extrema [s].
+    """
+
+    regime: str
+    reason: str
+    rate: float = math.nan
+    rate_se: float = math.nan
+    level: float = math.nan
+    level_se: float = math.nan
+    limit: float = math.nan
+    limit_se: float = math.nan
+    start: float = math.nan
+    end: float = math.nan
+    n_extrema: int = 0
+    amplitude_start: float = math.nan
+    amplitude_end: float = math.nan
+    half_period: float = math.nan
+    grows: bool = False
+
+
+def find_extrema(t: FloatArray, omega: FloatArray, amplitude: float
+                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Alternating local maxima and minima of ``omega`` [rad/s] of prominence >= ``amplitude``:
+    times [s] and values (parabolic vertex of the extreme sample), and their signs (+1 maximum,
+    -1 minimum); of consecutive extrema of one kind the more extreme one is kept."""
+    hi, _ = find_peaks(omega, prominence=amplitude)
+    lo, _ = find_peaks(-omega, prominence=amplitude)
+    idx = np.r_[hi, lo]
+    sign = np.r_[np.ones(hi.size), -np.ones(lo.size)]
+    order = np.argsort(idx, kind="stable")
+    keep: list[tuple[int, float]] = []
+    for i, sg in zip(idx[order], sign[order], strict=True):
+        if keep and keep[-1][1] == sg:
+            if sg * omega[i] > sg * omega[keep[-1][0]]:
+                keep[-1] = (int(i), sg)
+        else:
+            keep.append((int(i), sg))
+    vertices = np.array([_vertex(t, omega, i) for i, _ in keep], dtype=float).reshape(-1, 2)
+    return vertices[:, 0], vertices[:, 1], np.array([sg for _, sg in keep], dtype=float)
+
+
+@dataclass(frozen=True, slots=True)
+class _Fit:
+    """A least-squares fit of the envelope model to the extrema ``first:`` (see :class:`Decay`):
+    ``p = (level, a, rate[, limit])`` with standard errors ``se`` and covariance ``cov``."""
+
+    first: int
+    p: FloatArray
+    se: FloatArray
+    cov: FloatArray
+    rms: float  # residual standard deviation, sqrt(RSS / dof) [rad/s]
+    scale: float  # error of one extremum: max(rms, the quantisation floor) [rad/s]
+    crit: float  # Student-t quantile of the significance level for the fit's dof
+
+    def z(self, i: int) -> float:
+        """Parameter ``i`` in standard errors."""
+        if self.se[i] > 0:
+            return float(self.p[i] / self.se[i])
+        return math.copysign(math.inf, float(self.p[i])) if self.p[i] else 0.0
+
+    def limit(self) -> float:
+        return float(self.p[3]) if self.p.size > 3 else 0.0
+
+    def amplitude(self, tau: float) -> float:
+        """Fitted peak-to-peak amplitude at ``tau`` [s] before the last extremum fitted."""
+        return 2.0 * abs(self.limit() + self.p[1] * math.exp(min(-self.p[2] * tau, 700.0)))
+
+    def predict(self, tau: float, sign: float) -> tuple[float, float]:
+        """The extremum of ``sign`` at ``tau`` and the variance of that prediction."""
+        growth = math.exp(min(-self.p[2] * tau, 700.0))
+        grad = np.array([1.0, sign * growth, -sign * self.p[1] * tau * growth]
+                        + ([sign] if self.p.size > 3 else []))
+        value = self.p[0] + sign * (self.limit() + self.p[1] * growth)
+        return float(value), float(grad @ self.cov @ grad)
+
+
+def _envelope_fit(tk: FloatArray, e: FloatArray, sign: FloatArray, first: int, with_limit: bool,
+                  floor: float, level: float, start: FloatArray | None = None) -> _Fit | None:
+    """Least-squares fit of ``e = level + sign (limit + a exp(-rate (tk - tk[-1])))`` to the
+    extrema ``first:`` (``limit = 0`` unless ``with_limit``); standard errors from the Jacobian,
+    with the error of one extremum the larger of the residual standard deviation and ``floor``
+    (the quantisation's). ``start``: initial parameters (default: from the log-linear decay of
+    the half-amplitudes). None if there are too few extrema or the fit fails."""
+    tau, e, sign = tk[first:] - tk[-1], e[first:], sign[first:]
+    n_par = 4 if with_limit else 3
+    dof = e.size - n_par
+    if dof < 1:
+        return None
+
+    def model(p: FloatArray) -> FloatArray:
+        limit = p[3] if with_limit else 0.0
+        return p[0] + sign * (limit + p[1] * np.exp(np.clip(-p[2] * tau, -700.0, 700.0)))
+
+    if start is None:
+        half = 0.5 * np.abs(np.diff(e))
+        mid = 0.5 * (tau[1:] + tau[:-1])
+        ok = half > 0
+        slope, log_a = np.polyfit(mid[ok], np.log(half[ok]), 1) if ok.sum() >= 2 else (0.0, 0.0)
+        start = np.array([float(np.mean(0.5 * (e[1:] + e[:-1])[-2:])), math.exp(log_a), -slope]
+                         + ([0.0] if with_limit else []))
+    try:
+        fit = least_squares(lambda p: model(p) - e, start, method="lm", x_scale="jac")
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    if not np.all(np.isfinite(fit.x)):
+        return None
+    rms = math.sqrt(float(np.sum(fit.fun**2)) / dof)
+    scale = max(rms, floor)
+    cov = np.linalg.pinv(fit.jac.T @ fit.jac) * scale**2
+    se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    return _Fit(first, fit.x, se, cov, rms, scale, float(student_t.ppf(1.0 - 0.5 * level, dof)))
+
+
+def _grow_tail(tk: FloatArray, ek: FloatArray, sk: FloatArray, with_limit: bool, floor: float,
+               s: ExperimentSettings) -> _Fit | None:
+    """The envelope fit of the longest tail of extrema that the model describes: from the last
+    ``min_decay_extrema``, extended backwards one extremum at a time while the next earlier one
+    lies within ``crit`` standard deviations of the fit's prediction (prediction variance plus
+    the error of one extremum). The early, large swings of a transient that visit the
+    negative-damping range (or stick) are thereby left out: near the limit the envelope is that
+    of the linearisation."""
+    first = tk.size - s.min_decay_extrema
+    fit = _envelope_fit(tk, ek, sk, first, with_limit, floor, s.decay_level)
+    while fit is not None and first > 0:
+        value, var = fit.predict(float(tk[first - 1] - tk[-1]), float(sk[first - 1]))
+        if abs(ek[first - 1] - value) > fit.crit * math.sqrt(var + fit.scale**2):
+            break
+        longer = _envelope_fit(tk, ek, sk, first - 1, with_limit, floor, s.decay_level, fit.p)
+        if longer is None:
+            break
+        first, fit = first - 1, longer
+    return fit
+
+
+def _decay(t: FloatArray, omega: FloatArray, rest: BoolArray, res: Resolution,
+           s: ExperimentSettings) -> Decay:
+    """The decay hypothesis (module docstring, step 6): fit the envelope of the extrema after
+    the last stick phase and classify its limit."""
+    tk, ek, sk = find_extrema(t, omega, res.amplitude)
+    if rest.any():
+        after = tk > float(t[rest][-1])
+        tk, ek, sk = tk[after], ek[after], sk[after]
+    need = s.min_decay_extrema
+    if tk.size < need:
+        return Decay("", f"{tk.size} extrema of amplitude >= {res.amplitude:.2g} rad/s after the "
+                     f"last stick phase, {need} needed for a decay fit")
+    floor = res.velocity / math.sqrt(3.0)  # rms of an error spread evenly over +-dw
+    eq = _grow_tail(tk, ek, sk, False, floor, s)
+    cyc = _grow_tail(tk, ek, sk, True, floor, s)
+    if eq is None:
+        return Decay("", "the decay fit failed")
+    converging = (cyc is not None and cyc.first <= eq.first and cyc.z(3) > cyc.crit
+                  and cyc.z(2) > cyc.crit)
+    fit = cyc if converging else eq
+    tail = slice(fit.first, None)
+    span = float(tk[-1] - tk[fit.first])
+    n = tk.size - fit.first
+    half_period = span / (n - 1)
+    a0, a1 = fit.amplitude(-span), fit.amplitude(0.0)
+    what = f"{n} extrema over {span:.3g} s" + (
+        f"; {fit.first} earlier extrem{'um does' if fit.first == 1 else 'a do'} not follow the "
+        "fit" if fit.first else "")
+    rate = (f"the amplitude (peak to peak) {'decays' if fit.p[2] > 0 else 'grows'} at "
+            f"{abs(fit.p[2]):.3g} ± {fit.se[2]:.2g} 1/s from {a0:.3g} to {a1:.3g} rad/s ({what})")
+
+    def result(regime: str, reason: str, grows: bool = False) -> Decay:
+        limit = (fit.limit(), float(fit.se[3])) if regime == "cycle" else (0.0, 0.0)
+        return Decay(regime, reason, rate=float(fit.p[2]), rate_se=float(fit.se[2]),
+                     level=float(fit.p[0]), level_se=float(fit.se[0]), limit=limit[0],
+                     limit_se=limit[1], start=float(tk[tail][0]), end=float(tk[-1]),
+                     n_extrema=n, amplitude_start=a0, amplitude_end=a1,
+                     half_period=half_period, grows=grows)
+
+    # The end of the record must stay inside the fitted envelope: no new growth after the last
+    # extremum (a partial half-cycle may exceed it by the tolerance).
+    after = omega[t > tk[-1]]
+    bound = 0.5 * a1 + s.tolerance_factor * res.velocity
+    leaves = bool(after.size and np.max(np.abs(after - fit.p[0])) > bound)
+    if converging:
+        limit, level = fit.limit(), float(fit.p[0])
+        text = f"{rate} towards {2 * limit:.3g} ± {2 * fit.se[3]:.2g} rad/s about {level:.4g} rad/s"
+        if 2.0 * limit < res.amplitude:
+            return result("equilibrium", f"{text}, below the smallest cycle "
+                          f"({res.amplitude:.2g} rad/s): converging to a constant velocity at "
+                          f"{level:.4g} ± {fit.se[0]:.2g} rad/s; extrapolated")
+        if fit.rms > s.max_scatter * 2.0 * limit:
+            return result("", f"{text}, but the extrema scatter by ±{fit.rms:.2g} rad/s about the "
+                          f"fitted envelope (more than {s.max_scatter:g} of its amplitude): an "
+                          "irregular, noise-driven oscillation, not a limit cycle")
+        if float(t[-1]) - tk[-1] > 3.0 * half_period or leaves:
+            return result("", f"{text}, but the record does not end on that oscillation")
+        return result("cycle", f"{text}: converging to a limit cycle without stick between "
+                      f"{level - limit:.4g} and {level + limit:.4g} rad/s; extrapolated")
+    if fit.z(2) > fit.crit:
+        if leaves:
+            return result("", f"{rate}, but the record's end leaves the fitted envelope")
+        return result("equilibrium", f"{rate}: converging to the equilibrium at "
+                      f"{fit.p[0]:.4g} ± {fit.se[0]:.2g} rad/s; extrapolated")
+    if fit.z(2) < -fit.crit:
+        return result("", f"{rate}: the oscillation still grows", grows=True)
+    return result("", f"the decay rate of the amplitude, {fit.p[2]:.2g} ± {fit.se[2]:.2g} 1/s "
+                  f"({what}), is within {fit.crit:.2g} standard errors of 0: no measurable decay")
+
+# ---------------------------------------------------------------------------------------------
 # One run
 # ---------------------------------------------------------------------------------------------
 def _unsettled(run: Run, u_c: float, reason: str, step_time: float, res: Resolution,
@@ -855,11 +1156,24 @@ def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
                           f"of u, at least min_steady_s = {s.min_steady_s:g} s needed",
                           step_time, res)
     cycles = find_cycles(t, omega, theta_l, rest_l, res.amplitude, dw)
+    common = {"run": run.run, "u_c": u_c, "start": run.start, "order": run.order,
+              "step_time": step_time, "resolution": res, "t": t, "omega_l": sign * omega,
+              "rest_l": rest_l}
 
     periodic = _periodic(cycles, t, omega, res, s)
     locked = _revolution_locked(periodic, t, theta_l, s) if periodic.ok else ""
+    decay: Decay | None = None
     if periodic.ok and not locked:
         steady = [c for c in periodic.cycles if c.settled]
+        stick = all(c.stick_time > 0.0 for c in steady)
+        if not stick:
+            # Cycles without stick that agree within the resolution may still be the end of a
+            # decaying oscillation whose change per cycle is below it: its envelope says.
+            decay = _decay(t, omega, rest_l, res, s)
+            if decay.regime == "equilibrium" or decay.grows:
+                periodic = _Verdict(False, math.nan, f"{len(steady)} cycles without stick agree "
+                                    f"within the resolution, but {decay.reason}")
+    if periodic.ok and not locked:
         f = _features(steady)
         span = steady[-1].end - steady[0].start
         travelled = float(np.interp(steady[-1].end, t, theta_l)
@@ -868,16 +1182,15 @@ def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
         if sign < 0:
             w_max, w_min = -w_min, -w_max
         return SteadyState(
-            run=run.run, u_c=u_c, start=run.start, order=run.order,
-            regime="stick_slip" if all(c.stick_time > 0.0 for c in steady) else "cycle",
+            **common, regime="stick_slip" if stick else "cycle",
             settled=True, settle_reason=periodic.reason, omega_mean=sign * travelled / span,
             omega_max=w_max, omega_min=w_min, period=float(np.mean(f[:, 2])),
             period_std=float(np.std(f[:, 2], ddof=1)) if len(steady) > 1 else 0.0,
             stick_fraction=float(np.mean([c.stick_time / c.period for c in steady])),
-            n_cycles=len(steady), step_time=step_time, settled_from=periodic.start,
+            n_cycles=len(steady), settled_from=periodic.start,
             settled_duration=float(t[-1]) - periodic.start,
             period_resolution=float(np.mean([c.period_resolution for c in steady])),
-            resolution=res, cycles=periodic.cycles, t=t, omega_l=sign * omega, rest_l=rest_l,
+            cycles=periodic.cycles, decay=decay,
         )
 
     if locked:  # a ripple forced by the angle: the velocity is constant but for it
@@ -886,9 +1199,14 @@ def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
     else:
         constant = _constant(t, omega, rest_l, cycles, res, s)
     if not constant.ok:
+        decay = decay or _decay(t, omega, rest_l, res, s)
+        if decay.regime:
+            return _extrapolated(decay, sign, cycles, t, theta_l, s, common)
         reason = (f"not settled: periodic: {periodic.reason}; constant velocity: "
-                  f"{constant.reason}")
-        return _unsettled(run, u_c, reason, step_time, res, cycles, t, sign * omega, rest_l)
+                  f"{constant.reason}; decay: {decay.reason}")
+        return dataclasses.replace(
+            _unsettled(run, u_c, reason, step_time, res, cycles, t, sign * omega, rest_l),
+            decay=decay)
     part = t >= constant.start
     duration = float(t[-1]) - constant.start
     at_rest = bool(rest_l[part].all()) and float(np.ptp(theta_l[part])) <= 2.0 * q_l * (1 + 1e-6)
@@ -901,15 +1219,53 @@ def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
                   "steady state")
         return _unsettled(run, u_c, reason, step_time, res, cycles, t, sign * omega, rest_l)
     travelled = float(theta_l[part][-1] - theta_l[part][0])
+    reason = constant.reason + (" with both discs at rest" if at_rest else "")
+    if decay is not None and decay.regime == "equilibrium":
+        reason = f"{reason} ({periodic.reason})"
     return SteadyState(
-        run=run.run, u_c=u_c, start=run.start, order=run.order,
-        regime="stuck" if at_rest else "equilibrium", settled=True,
-        settle_reason=constant.reason + (" with both discs at rest" if at_rest else ""),
+        **common, regime="stuck" if at_rest else "equilibrium", settled=True,
+        settle_reason=reason,
         omega_mean=sign * travelled / duration, omega_max=math.nan, omega_min=math.nan,
         period=math.nan, period_std=math.nan, stick_fraction=1.0 if at_rest else 0.0,
-        n_cycles=0, step_time=step_time, settled_from=constant.start,
-        settled_duration=duration, period_resolution=math.nan, resolution=res,
-        cycles=tuple(cycles), t=t, omega_l=sign * omega, rest_l=rest_l,
+        n_cycles=0, settled_from=constant.start,
+        settled_duration=duration, period_resolution=math.nan,
+        cycles=tuple(cycles), decay=decay,
+    )
+
+
+def _extrapolated(decay: Decay, sign: float, cycles: Sequence[Cycle], t: FloatArray,
+                  theta: FloatArray, s: ExperimentSettings, common: dict[str, Any]
+                  ) -> SteadyState:
+    """The steady state a decay fit converges to (``decay.regime`` is set): an equilibrium at
+    its level, or a limit cycle between ``level -+ limit``; ``extrapolated = True``."""
+    nan = math.nan
+    inside = tuple(dataclasses.replace(c, settled=c.start >= decay.start) for c in cycles)
+    fitted = [c for c in inside if c.settled]
+    regime, reason = decay.regime, decay.reason
+    if regime == "cycle" and fitted:
+        locked = _revolution_locked(_Verdict(True, decay.start, "", inside), t, theta, s)
+        if locked:
+            regime, reason = "equilibrium", f"{reason}, but {locked}"
+    values: dict[str, Any] = {"omega_mean": sign * decay.level, "omega_max": nan,
+                              "omega_min": nan, "period": nan, "period_std": nan,
+                              "stick_fraction": 0.0, "n_cycles": 0, "period_resolution": nan}
+    if regime == "cycle":
+        w_max, w_min = decay.level + decay.limit, decay.level - decay.limit
+        if sign < 0:
+            w_max, w_min = -w_min, -w_max
+        periods = [c.period for c in fitted]
+        values.update(omega_max=w_max, omega_min=w_min, period=2.0 * decay.half_period,
+                      period_std=float(np.std(periods, ddof=1)) if len(periods) > 1 else nan,
+                      n_cycles=len(fitted), period_resolution=float(
+                          np.mean([c.period_resolution for c in fitted])) if fitted else nan)
+        if fitted:
+            span = fitted[-1].end - fitted[0].start
+            values["omega_mean"] = sign * float(np.interp(fitted[-1].end, t, theta)
+                                                - np.interp(fitted[0].start, t, theta)) / span
+    return SteadyState(
+        **common, regime=regime, settled=True, settle_reason=reason, **values,
+        settled_from=decay.start, settled_duration=float(t[-1]) - decay.start,
+        cycles=inside if regime == "cycle" else tuple(cycles), extrapolated=True, decay=decay,
     )
 
 
@@ -931,8 +1287,25 @@ def read_table(path: str | Path) -> pd.DataFrame:
     table = pd.read_csv(path, keep_default_na=True)
     for column in ("regime", "settle_reason", "run", "start"):
         table[column] = table[column].fillna("").astype(str)
-    table["settled"] = table["settled"].astype(str).str.lower().isin(("true", "1"))
+    for column in ("settled", "extrapolated"):  # a table written before 'extrapolated': False
+        values = table[column] if column in table else pd.Series(False, index=table.index)
+        table[column] = values.astype(str).str.lower().isin(("true", "1"))
     return table
+
+
+def _extrapolated_mask(table: pd.DataFrame) -> pd.Series:
+    """Which rows are extrapolated (all False for a table without the column)."""
+    if "extrapolated" not in table:
+        return pd.Series(False, index=table.index)
+    return table["extrapolated"].astype(str).str.lower().isin(("true", "1"))
+
+
+def _evidence(table: pd.DataFrame, voltage: pd.Series, voltages: Sequence[float | None]
+              ) -> dict[str, int]:
+    """How many settled runs at ``voltages`` a result rests on, and how many are extrapolated."""
+    rows = voltage.isin([u for u in voltages if u is not None]) & table["settled"].astype(bool)
+    return {"runs": int(rows.sum()),
+            "extrapolated_runs": int((rows & _extrapolated_mask(table)).sum())}
 
 
 def _grid(table: pd.DataFrame) -> list[float]:
@@ -948,8 +1321,9 @@ def summarise(table: pd.DataFrame, condition: str = "") -> dict[str, Any]:
 
     Returns a JSON-ready dict: the ``u_c`` grid, the regimes per voltage and start, the runs that
     did not settle, ``no_vibration_above`` and ``coexistence`` (each with ``value``, ``unit``,
-    brackets, ``resolution`` and ``absent_reason`` when absent), and the voltage range of each
-    regime.
+    brackets, ``resolution`` and ``absent_reason`` when absent, and ``runs`` /
+    ``extrapolated_runs``: the settled runs at the voltages each rests on and how many of them are
+    extrapolated from a decaying oscillation), and the voltage range of each regime.
     """
     grid = _grid(table)
     voltage = table["u_c"].map(lambda u: round(float(u), _U_DIGITS))
@@ -1002,6 +1376,8 @@ def summarise(table: pd.DataFrame, condition: str = "") -> dict[str, Any]:
         else:
             no_vib.update(value=high, lower_bound=low, upper_bound=high,
                           resolution=_bracket(low, high))
+        no_vib.update(_evidence(table, voltage, [low] + [u for u in grid if high is not None
+                                                         and u >= high]))
 
     coex: dict[str, Any] = {
         "unit": "V", "description": "input voltages at which settled runs reach different "
@@ -1026,6 +1402,7 @@ def summarise(table: pd.DataFrame, condition: str = "") -> dict[str, Any]:
         widths = [_bracket(*lower_edge), _bracket(*upper_edge)]
         coex.update(value=[lo, hi], lower_edge=lower_edge, upper_edge=upper_edge,
                     resolution=None if None in widths else max(widths))
+        coex.update(_evidence(table, voltage, [lower_edge[0], *coexist, upper_edge[1]]))
         gaps = [u for u in agree if lo < u < hi]
         if gaps:
             coex["note"] = (f"not contiguous: the runs agree at {', '.join(f'{u:g}' for u in gaps)}"
@@ -1043,6 +1420,7 @@ def summarise(table: pd.DataFrame, condition: str = "") -> dict[str, Any]:
         "u_c_grid": grid,
         "runs": int(len(table)),
         "settled_runs": int(table["settled"].sum()),
+        "extrapolated_runs": int(_extrapolated_mask(table).sum()),
         "unsettled": [{"run": r.run, "u_c": float(r.u_c), "start": r.start,
                        "reason": r.settle_reason} for r in unsettled.itertuples()],
         "regime_ranges": ranges,
@@ -1098,7 +1476,8 @@ def plot_diagram(table: pd.DataFrame, summary: Mapping[str, Any] | None = None,
                  title: str = "") -> Figure:
     """The measured bifurcation diagram (cf. Fig. 12a): ``x`` the mean ``omega_l`` of equilibria
     (stuck ones at 0), ``o`` the mean maxima and minima of cycles (filled: stick-slip), one
-    colour per start; ``?`` at the bottom for runs that did not settle."""
+    colour per start; hollow diamonds and squares for extrapolated equilibria and cycles; ``?``
+    at the bottom for runs that did not settle."""
     summary = summary or {}
     grid = _grid(table) if not table.empty else [0.0]
     shift = _offsets(grid)
@@ -1115,16 +1494,23 @@ def plot_diagram(table: pd.DataFrame, summary: Mapping[str, Any] | None = None,
                 continue
             color, x = START_COLORS[start], rows["u_c"].to_numpy(float) + shift[start]
             name = START_LABELS[start]
+            extra = _extrapolated_mask(rows).to_numpy()
             eq = rows["regime"].isin(("equilibrium", "stuck")).to_numpy()
-            ax.plot(x[eq], rows["omega_mean"][eq], "x", color=color, ms=6, mew=1.4,
-                    label=f"equilibrium, {name}")
+            ax.plot(x[eq & ~extra], rows["omega_mean"][eq & ~extra], "x", color=color, ms=6,
+                    mew=1.4, label=f"equilibrium, {name}")
+            if (eq & extra).any():
+                ax.plot(x[eq & extra], rows["omega_mean"][eq & extra], "D", mfc="none",
+                        mec=color, ms=5, label=f"equilibrium (extrapolated), {name}")
             for regime, face in (("stick_slip", color), ("cycle", "none")):
-                cyc = (rows["regime"] == regime).to_numpy()
-                if cyc.any():
-                    kind = "stick-slip" if regime == "stick_slip" else "cycle without stick"
-                    ax.plot(x[cyc], rows["omega_max"][cyc], "o", mfc=face, mec=color, ms=5,
-                            label=f"{kind}: max, min, {name}")
-                    ax.plot(x[cyc], rows["omega_min"][cyc], "o", mfc=face, mec=color, ms=5)
+                for ext, marker in ((False, "o"), (True, "s")):
+                    cyc = (rows["regime"] == regime).to_numpy() & (extra == ext)
+                    if cyc.any():
+                        kind = "stick-slip" if regime == "stick_slip" else "cycle without stick"
+                        tag = " (extrapolated)" if ext else ""
+                        mfc = "none" if ext else face
+                        ax.plot(x[cyc], rows["omega_max"][cyc], marker, mfc=mfc, mec=color,
+                                ms=5, label=f"{kind}{tag}: max, min, {name}")
+                        ax.plot(x[cyc], rows["omega_min"][cyc], marker, mfc=mfc, mec=color, ms=5)
             lost = ~rows["settled"].to_numpy(bool)
             if lost.any():
                 ax.plot(x[lost], np.full(lost.sum(), -0.06 * top), marker="$?$", ls="none",
@@ -1239,6 +1625,7 @@ def plot_timeseries(states: Sequence[SteadyState], voltages: Sequence[float],
                 elif st.settled:
                     ax.axhline(st.omega_mean, color=COLORS["static"], lw=0.7, ls=":")
                 what = st.regime.replace("_", "-") if st.settled else "not settled"
+                what += " (extrapolated)" if st.extrapolated else ""
                 ax.set_title(f"$u_c$ = {u:g} V, {START_LABELS[start]}: {what}", loc="left",
                              fontsize=8)
                 if j == 0:
@@ -1286,11 +1673,18 @@ def _volts(x: Any) -> str:
     return "—" if x is None else f"{float(x):g} V"
 
 
+def _evidence_text(result: Mapping[str, Any]) -> str:
+    """" (k of n runs behind it extrapolated)" when some are."""
+    k = result.get("extrapolated_runs") or 0
+    return f" ({k} of {result.get('runs')} runs behind it extrapolated)" if k else ""
+
+
 def _boundary_text(nov: Mapping[str, Any]) -> str:
     if nov.get("value") is None:
         return nov.get("absent_reason", "not determined")
     return (f"u_c ≥ {nov['value']:g} V (the boundary lies in ({nov['lower_bound']:g}, "
-            f"{nov['upper_bound']:g}] V, resolution {nov['resolution']:g} V)")
+            f"{nov['upper_bound']:g}] V, resolution {nov['resolution']:g} V)"
+            + _evidence_text(nov))
 
 
 def _coexistence_text(coex: Mapping[str, Any]) -> str:
@@ -1303,6 +1697,7 @@ def _coexistence_text(coex: Mapping[str, Any]) -> str:
            f"upper edge in [{hi:g} V, {_volts(high_edge[1])})"
     if coex.get("resolution") is not None:
         text += f", resolution {coex['resolution']:g} V"
+    text += _evidence_text(coex)
     return text + (f"; {coex['note']}" if coex.get("note") else "")
 
 
@@ -1310,7 +1705,8 @@ _SHOWN = {
     "run": "run", "u_c": "u_c [V]", "start": "start", "regime": "regime",
     "omega_mean": "ω mean [rad/s]", "omega_max": "ω max [rad/s]", "omega_min": "ω min [rad/s]",
     "period": "T [s]", "period_std": "T std [s]", "stick_fraction": "stick fraction",
-    "n_cycles": "cycles", "settled": "settled", "transient": "transient [s]",
+    "n_cycles": "cycles", "settled": "settled", "extrapolated": "extrapolated",
+    "decay_rate": "decay rate [1/s]", "decay_rate_se": "± [1/s]", "transient": "transient [s]",
     "settle_reason": "how settled / why not",
 }
 
@@ -1331,8 +1727,12 @@ def report_section(experiments: Mapping[str, Mapping[str, Any]]) -> Section:
         "mean local maxima and minima of cycles (o), their period and stick fraction. Velocities "
         "are estimated from the encoder angles over a window W; the velocity resolution is the "
         "largest error the encoder's quantisation can cause in that estimate, and every "
-        "threshold is a multiple of it. Runs that reach no steady state within their record are "
-        "reported as not settled, with the reason, instead of being forced into a regime.")
+        "threshold is a multiple of it. An oscillation that still decays at the end of its record "
+        "is fitted by the envelope of its extrema; when its decay rate is measurable its limit "
+        "(an equilibrium, or a cycle whose amplitude converges) is reported as extrapolated, with "
+        "the rate. Runs that reach no steady state within their record and whose limit cannot be "
+        "extrapolated are reported as not settled, with the reason, instead of being forced into "
+        "a regime.")
     if not experiments:
         return Section(title="Experimental bifurcation diagrams", anchor="experiment",
                        blocks=(intro, paragraph("No valid condition to analyse.")))
@@ -1351,15 +1751,21 @@ def report_section(experiments: Mapping[str, Mapping[str, Any]]) -> Section:
         table, summary, figures = e["table"], e["summary"], e["figures"]
         res = table["omega_resolution"].median() if not table.empty else math.nan
         q = table["angle_step"].median() if not table.empty else math.nan
+        extrapolated = summary.get("extrapolated_runs") or 0
         sub = [paragraph(
             f"No vibration above: {_boundary_text(summary['no_vibration_above'])}. "
             f"Co-existence: {_coexistence_text(summary['coexistence'])}. "
-            f"{summary['settled_runs']} of {summary['runs']} runs settled. Resolution: encoder "
-            f"step {q:.4g} rad, velocity {res:.3g} rad/s.")]
+            f"{summary['settled_runs']} of {summary['runs']} runs settled"
+            + (f", {extrapolated} of them extrapolated from an oscillation that still decayed at "
+               "the end of the record" if extrapolated else "")
+            + f". Resolution: encoder step {q:.4g} rad, velocity {res:.3g} rad/s.")]
         sub.append(figure_html(figures["diagram"], caption="Measured bifurcation diagram (cf. "
                                "Fig. 12a): x = mean ω_l of an equilibrium (stuck at 0), o = mean "
-                               "maxima and minima of a limit cycle (filled: stick-slip); colours "
-                               "tell the starts apart, ? marks runs that did not settle.",
+                               "maxima and minima of a limit cycle (filled: stick-slip); hollow "
+                               "diamonds and squares: the limit of an oscillation that still "
+                               "decayed at the end of the record (extrapolated equilibrium, "
+                               "cycle); colours tell the starts apart, ? marks runs that did not "
+                               "settle.",
                                alt=f"bifurcation diagram, {name}"))
         sub.append(figure_html(figures["period"], caption="Period of the measured limit cycles "
                                "against u_c (cf. Fig. 12b); bars: standard deviation over the "
