@@ -34,7 +34,7 @@ from stickslip.logs import Condition, ConditionInfo
 from stickslip.model import NOMINAL
 from stickslip.rig import ConditionSpec, Effect, Protocol, Sensing, record_condition
 from stickslip.simulate import VoltageSchedule, simulate
-from stickslip.thresholds import compute_thresholds
+from stickslip.thresholds import compute_thresholds, jacobian
 
 #: Lower-disc friction of data/virtual_setup.yaml (eq. 4).
 FRICTION_SETS = {
@@ -127,6 +127,12 @@ def run_variant(label: str, sensing: Sensing, protocol: Protocol, sets: dict, po
                 print(f"  WARNING: truth {regime!r} at {row.u_c} V ({row.start}) contradicts the "
                       f"model's stability ({model})")
             extrapolated = bool(row.get("extrapolated", False))
+            # The decay rate of an extrapolated equilibrium against -Re lambda of the true
+            # model's linearisation at the true equilibrium, in its standard errors.
+            rate_z = np.nan
+            if extrapolated and row.regime == regime == "equilibrium" and omega > 0:
+                linear = -float(np.max(np.linalg.eigvals(jacobian(params, omega)).real))
+                rate_z = (row.decay_rate - linear) / row.decay_rate_se
             rows.append({
                 "variant": label, "set": name, "run": row.run, "u_c": row.u_c,
                 "start": row.start, "truth": regime, "regime": row.regime,
@@ -134,6 +140,7 @@ def run_variant(label: str, sensing: Sensing, protocol: Protocol, sets: dict, po
                 "wrong": bool(row.settled) and regime != "" and row.regime != regime,
                 "omega_err_dw": (row.omega_mean - omega) / row.omega_resolution
                 if row.regime == regime == "equilibrium" else np.nan,
+                "rate_err_se": rate_z,
                 "reason": row.settle_reason,
                 "record_s": t1 - t0, "analyse_s": t2 - t1,
             })
@@ -167,6 +174,10 @@ def main() -> None:
                                                    .sum())),
         max_omega_err_dw=("omega_err_dw", lambda e: np.nanmax(np.abs(e)) if e.notna().any()
                           else np.nan),
+        rate_within_3se_pct=("rate_err_se", lambda z: 100 * np.mean(np.abs(z[z.notna()]) <= 3)
+                             if z.notna().any() else np.nan),
+        max_rate_err_se=("rate_err_se", lambda z: np.nanmax(np.abs(z)) if z.notna().any()
+                         else np.nan),
         unknown_truth=("truth", lambda t: int((t == "").sum())),
     )
     pd.set_option("display.width", 160)
@@ -174,6 +185,13 @@ def main() -> None:
     print()
     print(f"friction sets: {', '.join(sets)}; seed {args.seed}")
     print(table.to_string(float_format=lambda x: f"{x:.3g}"))
+    off = df[df.rate_err_se.abs() > 3]
+    if len(off):
+        print("\nextrapolated equilibria whose decay rate is more than 3 standard errors from -Re "
+              "lambda of the true model:")
+        for r in off.itertuples():
+            print(f"  {r.variant[:14]:14s} {r.set:7s} {r.u_c:4g} V {r.start:8s} "
+                  f"{r.rate_err_se:+.1f} SE: {r.reason[:150]}")
     wrong = df[df.wrong]
     if len(wrong):
         print("\nmisclassified runs:")

@@ -484,3 +484,21 @@ def test_summary_counts_the_extrapolated_runs_behind_its_brackets():
     assert summary["extrapolated_runs"] == 3
     # ... and the report says so.
     assert "3 of 6 runs behind it extrapolated" in experiment._boundary_text(nov)
+
+
+def test_one_stick_slip_cycle_that_ends_in_its_starting_state_is_the_limit_cycle(nominal_runs):
+    # At 1.0 V the period is 6.65 s: 12 s from rest hold one complete cycle after the initial
+    # stick; spun up, 15 s hold one complete cycle, which starts after the short stick of the
+    # spin-down and so does not end in its starting state; 19 s hold one after a full stick.
+    runs = {r.start: r for r in steady(nominal_runs) if r.u_c == 1.0}
+    q = 2 * np.pi / Sensing().counts_per_rev_lower
+    for start, seconds in (("rest", 12.0), ("spun_up", 19.0)):
+        st = analyse_run(_truncated(runs[start], seconds))
+        assert st.regime == "stick_slip" and st.n_cycles == 1, st.settle_reason
+        assert "ends in the state it starts from" in st.settle_reason
+        tr = truth(1.0, start, Sensing(), q)
+        assert abs(st.omega_max - tr["omega_max"]) <= st.resolution.velocity, (st, tr)
+        assert abs(st.period - tr["period"]) <= st.period_resolution, (st.period, tr)
+        assert math.isnan(st.period_std)  # one cycle: no spread to report
+    st = analyse_run(_truncated(runs["spun_up"], 15.0))
+    assert not st.settled and "does not end in the state it starts from" in st.settle_reason

@@ -70,7 +70,15 @@ of a decaying oscillation is extrapolated from its envelope (the third item).
   ``max_scatter`` of their amplitude and period (a noise-driven, irregular oscillation is not a
   limit cycle). The record must not end with more than 1.5 periods without a new cycle (the
   oscillation stopped) nor with a partial cycle outside the tolerances. The transient ends at the
-  start of the first of these cycles; at least ``min_cycles`` are needed.
+  start of the first of these cycles; at least ``min_cycles`` are needed. A short record may
+  hold a single stick-slip cycle after a stick phase (a long period; a spin-up whose first cycle
+  differs): it is the limit cycle when it ends in the state it starts from (:func:`_stick_reset`),
+  i.e. at its two rising half-way crossings, both right after a stick, the string's twist
+  ``theta_l - theta_u`` agrees within ``tolerance_factor`` times its resolution (half the two
+  encoder steps plus the relative speed times the crossing's time resolution), ``omega_u``
+  within ``tolerance_factor`` times the upper disc's velocity resolution and ``omega_l`` within
+  ``tolerance_factor * dw``: the stick resets the lower disc, and the same state leads to the
+  same slip (the break-away map of Fig. 9's stick-slip branch has a fixed point there).
 - *Constant velocity.* ``omega_l`` stays within ``+-A/2`` of its final value (an oscillation below
   the detection threshold of cycles). When noise exceeds that band, the band becomes 1.5 times the
   largest excursion of the final part, provided this is a small fraction (``max_scatter``) of the
@@ -88,28 +96,31 @@ of a decaying oscillation is extrapolated from its envelope (the third item).
   stable and a perturbation decays as a damped oscillation at the torsional frequency, with rate
   ``-Re lambda`` of the linearisation (slow near C): a short record may end long before the
   velocity stays within the resolution. The alternating maxima and minima of ``omega_l`` after
-  the last stick phase (prominence ``>= A``, parabolic vertices) are fitted by
-  ``e_k = level + s_k (limit + a exp(-rate t_k))`` (``s_k = +1`` for maxima, ``-1`` for minima),
-  with ``limit = 0`` for a decay to an equilibrium, ``limit > 0`` for an amplitude that converges
-  to a limit cycle. Each model is fitted to the last ``min_decay_extrema`` extrema and extended
-  backwards while the next earlier extremum lies within ``crit`` standard deviations of the
-  fit's prediction, so that the early, large swings that visit the negative-damping range (or
-  stick) are left out. Standard errors come from the fit's Jacobian, with the error of one
-  extremum the larger of the residual standard deviation and the quantisation's ``dw/sqrt(3)``;
-  ``crit`` is the Student-t quantile of the two-sided level ``decay_level`` (0.27 %: 3 standard
-  errors for many extrema) for the fit's degrees of freedom. The limit is a *cycle* when the
-  limit amplitude and the rate are both significantly > 0, the cycle model explains at least as
-  many extrema, its peak-to-peak amplitude reaches ``A``, the extrema scatter about the fit by
-  less than ``max_scatter`` of it (else: a noise-driven oscillation) and the record ends on it;
-  otherwise, an *equilibrium* at ``level`` when the rate is significantly > 0 and the record's
-  end stays inside the fitted envelope (within ``tolerance_factor * dw``). A rate within
-  ``crit`` standard errors of 0, a growing amplitude, fewer than ``min_decay_extrema`` extrema:
-  not settled. Such a run is ``extrapolated``; ``settle_reason`` says what was extrapolated from
-  what (rate ± standard error, the fitted amplitude at the first and last extremum used, how
-  many extrema over how long, the limit ± its standard error). The same fit keeps a decaying
-  transient from being called a ``cycle``: cycles without stick that agree within the
-  resolution are rejected when their envelope (over all extrema since the last stick) decays
-  to an equilibrium or grows.
+  the last stick phase (prominence ``>= A``, parabolic vertices) are fitted by ``e_k = level +
+  s_k (limit + a exp(-rate t_k))`` (``s_k = +1`` for maxima, ``-1`` for minima), with ``limit =
+  0`` for a decay to an equilibrium, ``limit > 0`` for an amplitude that converges to a limit
+  cycle. Each model is fitted to the last ``min_decay_extrema`` extrema and extended backwards
+  while the next earlier extremum lies within the fit's prediction interval (``crit`` times the
+  residual standard deviation), so that the early, large swings that visit the negative-damping
+  range (or stick) are left out. Standard errors come from the fit's Jacobian, with the error of
+  one extremum the larger of the residual standard deviation and the quantisation's
+  ``dw/sqrt(3)``; ``crit`` is the Student-t quantile of the two-sided level ``decay_level``
+  (0.27 %: 3 standard errors for many extrema) for the fit's degrees of freedom. Whether the
+  amplitude decays is decided on these; the reported uncertainties of an equilibrium's rate and
+  level also hold the envelope model's (the difference to the fit with a free limit on the same
+  extrema, in quadrature), which is large where the decay is not yet exponential (large swings
+  near a fold, short records). The limit is a *cycle* when the limit amplitude and the rate are
+  both significantly > 0, the cycle model explains at least as many extrema, its peak-to-peak
+  amplitude reaches ``A``, the extrema scatter about the fit by less than ``max_scatter`` of it
+  (else: a noise-driven oscillation) and the record ends on it; otherwise, an *equilibrium* at
+  ``level`` when the rate is significantly > 0 and the record's end stays inside the fitted
+  envelope (within ``tolerance_factor * dw``). A rate within ``crit`` standard errors of 0, a
+  growing amplitude, fewer than ``min_decay_extrema`` extrema: not settled. Such a run is
+  ``extrapolated``; ``settle_reason`` says what was extrapolated from what (rate ± standard
+  error, the fitted amplitude at the first and last extremum used, how many extrema over how
+  long, the limit ± its standard error). The same fit keeps a decaying transient from being
+  called a ``cycle``: cycles without stick that agree within the resolution are rejected when
+  their envelope (over all extrema since the last stick) decays to an equilibrium or grows.
 
 If none holds, the run is *not settled*: ``settled = false``, an empty ``regime``, no measured
 values, and ``settle_reason`` says why (too short, the cycles still change, the decay is not
@@ -291,7 +302,8 @@ class ExperimentSettings:
         speed. Default 0.1.
     min_cycles : int
         Fewest agreeing complete cycles of a periodic steady state. Default 2: a stick phase
-        resets the lower disc, so stick-slip cycles agree from the first complete one on.
+        resets the lower disc, so stick-slip cycles agree from the first complete one on (one
+        stick-slip cycle that ends in the state it starts from also counts; module docstring).
     min_steady_periods : float
         A constant velocity must hold for this many periods of the oscillation seen before [-].
         Default 2.
@@ -761,6 +773,59 @@ def _periodic(cycles: Sequence[Cycle], t: FloatArray, omega: FloatArray, res: Re
                     f"+-{tol[2]:.2g} s)", steady)
 
 
+def _stick_reset(cycles: Sequence[Cycle], t: FloatArray, omega: FloatArray, omega_u: FloatArray,
+                 theta_l: FloatArray, theta_u: FloatArray, rest: BoolArray, res: Resolution,
+                 dw_u: float, s: ExperimentSettings) -> _Verdict:
+    """One stick-slip cycle that starts and ends in the same state (module docstring, step 6).
+
+    Both ends of the last complete cycle lie on rising flanks right after a stick phase; the
+    state there is the string's twist ``alpha = theta_l - theta_u``, ``omega_u`` and ``omega_l``.
+    If all three agree within ``tolerance_factor`` times their resolutions, the cycle repeats:
+    the stick resets the lower disc, and the same state leads to the same slip. The reason is ""
+    when the last cycle is no stick-slip cycle after a stick."""
+    if not cycles:
+        return _Verdict(False, math.nan, "")
+    last = cycles[-1]
+    before = cycles[-2].t_max if len(cycles) > 1 else float(t[0])
+    after_stick = bool(rest[(t > before) & (t < last.start)].any())
+    if last.stick_time <= 0.0 or not after_stick:
+        return _Verdict(False, math.nan, "")
+
+    def state(c: float, timing: float) -> tuple[FloatArray, FloatArray]:
+        w_l, w_u = float(np.interp(c, t, omega)), float(np.interp(c, t, omega_u))
+        twist = float(np.interp(c, t, theta_l) - np.interp(c, t, theta_u))
+        resolution = [0.5 * (res.angle_step + res.angle_step_upper) + abs(w_l - w_u) * timing,
+                      dw_u, res.velocity]
+        return np.array([twist, w_u, w_l]), np.array(resolution)
+
+    x0, r0 = state(last.start, last.start_resolution)
+    x1, r1 = state(last.end, last.end_resolution)
+    tol = s.tolerance_factor * 0.5 * (r0 + r1)
+    change = np.abs(x1 - x0)
+    names = ("string twist", "upper-disc speed", "lower-disc speed")
+    units = ("rad", "rad/s", "rad/s")
+    if (change > tol).any():
+        i = int(np.argmax(change / tol))
+        return _Verdict(False, math.nan, f"the last cycle does not end in the state it starts "
+                        f"from: its {names[i]} changed by {x1[i] - x0[i]:.3g} {units[i]} "
+                        f"(tolerance {tol[i]:.2g})")
+    period = last.period
+    if float(t[-1]) - last.end > 1.5 * period:
+        return _Verdict(False, math.nan, f"the oscillation stopped: no new cycle in the last "
+                        f"{float(t[-1]) - last.end:.3g} s (period {period:.3g} s)")
+    tail = omega[t >= last.end]
+    band = s.tolerance_factor * res.velocity
+    if tail.size and (tail.max() > last.omega_max + band or tail.min() < last.omega_min - band):
+        return _Verdict(False, math.nan,
+                        "the last, partial cycle leaves the range of the last cycle")
+    steady = tuple(dataclasses.replace(c, settled=c is last) for c in cycles)
+    return _Verdict(True, last.start, f"one complete stick-slip cycle that ends in the state it "
+                    f"starts from, after a stick phase (string twist within {tol[0]:.2g} rad, "
+                    f"upper-disc speed within {tol[1]:.2g} rad/s, lower-disc speed within "
+                    f"{tol[2]:.2g} rad/s): the stick resets the lower disc, so the cycle repeats",
+                    steady)
+
+
 def _band_start(t: FloatArray, omega: FloatArray, band: float, ref: float) -> tuple[float, float]:
     """Start of the final stretch within ``+-band`` of its median, and that median."""
     start = float(t[0])
@@ -867,9 +932,11 @@ class Decay:
         What was fitted to what, and what it converges to (or why nothing can be said).
     rate, rate_se : float
         Decay rate of the amplitude towards its limit and its standard error [1/s] (negative:
-        growing); near an equilibrium ``rate = -Re lambda`` of the linearisation.
+        growing); near an equilibrium ``rate = -Re lambda`` of the linearisation. For an
+        equilibrium the error includes the envelope model's (module docstring).
     level, level_se : float
-        The velocity the oscillation converges to (mid-level of a limit cycle) [rad/s].
+        The velocity the oscillation converges to (mid-level of a limit cycle) and its standard
+        error [rad/s] (likewise).
     limit, limit_se : float
         Half the peak-to-peak amplitude of the limit [rad/s] (0 for an equilibrium).
     start, end : float
@@ -923,12 +990,13 @@ def find_extrema(t: FloatArray, omega: FloatArray, amplitude: float
 @dataclass(frozen=True, slots=True)
 class _Fit:
     """A least-squares fit of the envelope model to the extrema ``first:`` (see :class:`Decay`):
-    ``p = (level, a, rate[, limit])`` with standard errors ``se`` and covariance ``cov``."""
+    ``p = (level, a, rate[, limit])`` with standard errors ``se``; ``unit_cov`` is
+    ``(J^T J)^-1`` (the covariance per unit variance of one extremum)."""
 
     first: int
     p: FloatArray
     se: FloatArray
-    cov: FloatArray
+    unit_cov: FloatArray
     rms: float  # residual standard deviation, sqrt(RSS / dof) [rad/s]
     scale: float  # error of one extremum: max(rms, the quantisation floor) [rad/s]
     crit: float  # Student-t quantile of the significance level for the fit's dof
@@ -947,12 +1015,13 @@ class _Fit:
         return 2.0 * abs(self.limit() + self.p[1] * math.exp(min(-self.p[2] * tau, 700.0)))
 
     def predict(self, tau: float, sign: float) -> tuple[float, float]:
-        """The extremum of ``sign`` at ``tau`` and the variance of that prediction."""
+        """The extremum of ``sign`` at ``tau`` and the variance of that prediction per unit
+        variance of one extremum (``g^T (J^T J)^-1 g``)."""
         growth = math.exp(min(-self.p[2] * tau, 700.0))
         grad = np.array([1.0, sign * growth, -sign * self.p[1] * tau * growth]
                         + ([sign] if self.p.size > 3 else []))
         value = self.p[0] + sign * (self.limit() + self.p[1] * growth)
-        return float(value), float(grad @ self.cov @ grad)
+        return float(value), float(grad @ self.unit_cov @ grad)
 
 
 def _envelope_fit(tk: FloatArray, e: FloatArray, sign: FloatArray, first: int, with_limit: bool,
@@ -987,24 +1056,27 @@ def _envelope_fit(tk: FloatArray, e: FloatArray, sign: FloatArray, first: int, w
         return None
     rms = math.sqrt(float(np.sum(fit.fun**2)) / dof)
     scale = max(rms, floor)
-    cov = np.linalg.pinv(fit.jac.T @ fit.jac) * scale**2
-    se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    return _Fit(first, fit.x, se, cov, rms, scale, float(student_t.ppf(1.0 - 0.5 * level, dof)))
+    unit_cov = np.linalg.pinv(fit.jac.T @ fit.jac)
+    se = scale * np.sqrt(np.clip(np.diag(unit_cov), 0.0, None))
+    return _Fit(first, fit.x, se, unit_cov, rms, scale,
+                float(student_t.ppf(1.0 - 0.5 * level, dof)))
 
 
 def _grow_tail(tk: FloatArray, ek: FloatArray, sk: FloatArray, with_limit: bool, floor: float,
                s: ExperimentSettings) -> _Fit | None:
     """The envelope fit of the longest tail of extrema that the model describes: from the last
     ``min_decay_extrema``, extended backwards one extremum at a time while the next earlier one
-    lies within ``crit`` standard deviations of the fit's prediction (prediction variance plus
-    the error of one extremum). The early, large swings of a transient that visit the
+    lies within the fit's prediction interval (``crit`` times the residual standard deviation
+    times ``sqrt(1 + g^T (J^T J)^-1 g)``, the usual least-squares prediction interval; the
+    residuals, not the quantisation floor, since the floor is an upper bound and would let the
+    first nonlinear swings in). The early, large swings of a transient that visit the
     negative-damping range (or stick) are thereby left out: near the limit the envelope is that
     of the linearisation."""
     first = tk.size - s.min_decay_extrema
     fit = _envelope_fit(tk, ek, sk, first, with_limit, floor, s.decay_level)
     while fit is not None and first > 0:
-        value, var = fit.predict(float(tk[first - 1] - tk[-1]), float(sk[first - 1]))
-        if abs(ek[first - 1] - value) > fit.crit * math.sqrt(var + fit.scale**2):
+        value, leverage = fit.predict(float(tk[first - 1] - tk[-1]), float(sk[first - 1]))
+        if abs(ek[first - 1] - value) > fit.crit * fit.rms * math.sqrt(1.0 + leverage):
             break
         longer = _envelope_fit(tk, ek, sk, first - 1, with_limit, floor, s.decay_level, fit.p)
         if longer is None:
@@ -1038,16 +1110,29 @@ def _decay(t: FloatArray, omega: FloatArray, rest: BoolArray, res: Resolution,
     n = tk.size - fit.first
     half_period = span / (n - 1)
     a0, a1 = fit.amplitude(-span), fit.amplitude(0.0)
+    # The uncertainty of rate and level includes the envelope model's: an exponential decay to
+    # the level (the linearisation) against one with a free limit, fitted to the same extrema,
+    # differ when the decay is not yet exponential there (amplitude-dependent damping).
+    rate_se, level_se, shape = float(fit.se[2]), float(fit.se[0]), ""
+    if not converging:
+        free = _envelope_fit(tk, ek, sk, eq.first, True, floor, s.decay_level, np.r_[eq.p, 0.0])
+        if free is not None:
+            d_rate, d_level = abs(free.p[2] - eq.p[2]), abs(free.p[0] - eq.p[0])
+            rate_se, level_se = math.hypot(rate_se, d_rate), math.hypot(level_se, d_level)
+            if d_rate > fit.se[2]:
+                shape = (f"; ± {d_rate:.2g} of it from the envelope's shape (with a free limit the "
+                         f"rate is {free.p[2]:.3g} 1/s)")
     what = f"{n} extrema over {span:.3g} s" + (
         f"; {fit.first} earlier extrem{'um does' if fit.first == 1 else 'a do'} not follow the "
         "fit" if fit.first else "")
     rate = (f"the amplitude (peak to peak) {'decays' if fit.p[2] > 0 else 'grows'} at "
-            f"{abs(fit.p[2]):.3g} ± {fit.se[2]:.2g} 1/s from {a0:.3g} to {a1:.3g} rad/s ({what})")
+            f"{abs(fit.p[2]):.3g} ± {rate_se:.2g} 1/s from {a0:.3g} to {a1:.3g} rad/s "
+            f"({what}{shape})")
 
     def result(regime: str, reason: str, grows: bool = False) -> Decay:
         limit = (fit.limit(), float(fit.se[3])) if regime == "cycle" else (0.0, 0.0)
-        return Decay(regime, reason, rate=float(fit.p[2]), rate_se=float(fit.se[2]),
-                     level=float(fit.p[0]), level_se=float(fit.se[0]), limit=limit[0],
+        return Decay(regime, reason, rate=float(fit.p[2]), rate_se=rate_se,
+                     level=float(fit.p[0]), level_se=level_se, limit=limit[0],
                      limit_se=limit[1], start=float(tk[tail][0]), end=float(tk[-1]),
                      n_extrema=n, amplitude_start=a0, amplitude_end=a1,
                      half_period=half_period, grows=grows)
@@ -1076,11 +1161,12 @@ def _decay(t: FloatArray, omega: FloatArray, rest: BoolArray, res: Resolution,
         if leaves:
             return result("", f"{rate}, but the record's end leaves the fitted envelope")
         return result("equilibrium", f"{rate}: converging to the equilibrium at "
-                      f"{fit.p[0]:.4g} ± {fit.se[0]:.2g} rad/s; extrapolated")
+                      f"{fit.p[0]:.4g} ± {level_se:.2g} rad/s; extrapolated")
     if fit.z(2) < -fit.crit:
         return result("", f"{rate}: the oscillation still grows", grows=True)
     return result("", f"the decay rate of the amplitude, {fit.p[2]:.2g} ± {fit.se[2]:.2g} 1/s "
                   f"({what}), is within {fit.crit:.2g} standard errors of 0: no measurable decay")
+
 
 # ---------------------------------------------------------------------------------------------
 # One run
@@ -1148,8 +1234,10 @@ def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
                      velocity=dw, amplitude=s.amplitude_factor * dw)
     rest_l = rest_mask(theta_l, m_rest, (1.5 if quantised else 2.0) * q_l)
     omega = estimate_velocity(theta_l, dt, m, rest_l)
+    omega_u = estimate_velocity(theta_u, dt, m)
     part = slice(int(np.searchsorted(t, step_time - 1e-9 * dt)), max(t.size - m // 2, 0))
-    t, theta_l, theta_u, rest_l, omega = (x[part] for x in (t, theta_l, theta_u, rest_l, omega))
+    t, theta_l, theta_u, rest_l, omega, omega_u = (
+        x[part] for x in (t, theta_l, theta_u, rest_l, omega, omega_u))
     duration = float(t[-1] - t[0]) if t.size else 0.0
     if t.size < 2 * m or duration < s.min_steady_s:
         return _unsettled(run, u_c, f"record too short: {duration:.3g} s after the last change "
@@ -1160,7 +1248,12 @@ def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
               "step_time": step_time, "resolution": res, "t": t, "omega_l": sign * omega,
               "rest_l": rest_l}
 
+    dw_u = velocity_resolution(q_u, m, dt)
     periodic = _periodic(cycles, t, omega, res, s)
+    if not periodic.ok:
+        reset = _stick_reset(cycles, t, omega, omega_u, theta_l, theta_u, rest_l, res, dw_u, s)
+        periodic = reset if reset.ok else _Verdict(False, math.nan, periodic.reason + (
+            f"; one stick-slip cycle: {reset.reason}" if reset.reason else ""))
     locked = _revolution_locked(periodic, t, theta_l, s) if periodic.ok else ""
     decay: Decay | None = None
     if periodic.ok and not locked:
@@ -1185,7 +1278,7 @@ def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
             **common, regime="stick_slip" if stick else "cycle",
             settled=True, settle_reason=periodic.reason, omega_mean=sign * travelled / span,
             omega_max=w_max, omega_min=w_min, period=float(np.mean(f[:, 2])),
-            period_std=float(np.std(f[:, 2], ddof=1)) if len(steady) > 1 else 0.0,
+            period_std=float(np.std(f[:, 2], ddof=1)) if len(steady) > 1 else math.nan,
             stick_fraction=float(np.mean([c.stick_time / c.period for c in steady])),
             n_cycles=len(steady), settled_from=periodic.start,
             settled_duration=float(t[-1]) - periodic.start,
@@ -1211,7 +1304,6 @@ def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
     duration = float(t[-1]) - constant.start
     at_rest = bool(rest_l[part].all()) and float(np.ptp(theta_l[part])) <= 2.0 * q_l * (1 + 1e-6)
     winding = abs(float(theta_u[part][-1] - theta_u[part][0])) / duration
-    dw_u = velocity_resolution(q_u, m, dt)
     if at_rest and winding > dw_u:
         reason = (f"not settled: the lower disc rests for the last {duration:.3g} s while the "
                   f"upper disc turns at {winding:.3g} rad/s (resolution {dw_u:.2g} rad/s): the "
