@@ -17,8 +17,12 @@ C and E the start decides. A run is *misclassified* when it settled (extrapolate
 another regime than the truth; for equilibria the error of ``omega_mean`` against the truth is
 printed in units of the run's velocity resolution.
 
-Run: ``.venv/bin/python benchmarks/bench_experiment.py [--quick]`` (about 5-10 min; ``--quick``
-one friction set and a shorter grid, about 1-2 min).
+The decay rate of each extrapolated equilibrium is compared with -Re lambda of the true
+model's linearisation (:func:`stickslip.thresholds.jacobian`) at the true equilibrium, in its
+stated standard errors.
+
+Run: ``.venv/bin/python benchmarks/bench_experiment.py [--quick] [--seed N]`` (2-4 min on two
+shared cores; ``--quick``: Table 1 on 8 voltages, under 1 min).
 """
 
 import argparse

@@ -998,7 +998,6 @@ class _Fit:
     se: FloatArray
     unit_cov: FloatArray
     rms: float  # residual standard deviation, sqrt(RSS / dof) [rad/s]
-    scale: float  # error of one extremum: max(rms, the quantisation floor) [rad/s]
     crit: float  # Student-t quantile of the significance level for the fit's dof
 
     def z(self, i: int) -> float:
@@ -1058,8 +1057,7 @@ def _envelope_fit(tk: FloatArray, e: FloatArray, sign: FloatArray, first: int, w
     scale = max(rms, floor)
     unit_cov = np.linalg.pinv(fit.jac.T @ fit.jac)
     se = scale * np.sqrt(np.clip(np.diag(unit_cov), 0.0, None))
-    return _Fit(first, fit.x, se, unit_cov, rms, scale,
-                float(student_t.ppf(1.0 - 0.5 * level, dof)))
+    return _Fit(first, fit.x, se, unit_cov, rms, float(student_t.ppf(1.0 - 0.5 * level, dof)))
 
 
 def _grow_tail(tk: FloatArray, ek: FloatArray, sk: FloatArray, with_limit: bool, floor: float,
@@ -1105,7 +1103,6 @@ def _decay(t: FloatArray, omega: FloatArray, rest: BoolArray, res: Resolution,
     converging = (cyc is not None and cyc.first <= eq.first and cyc.z(3) > cyc.crit
                   and cyc.z(2) > cyc.crit)
     fit = cyc if converging else eq
-    tail = slice(fit.first, None)
     span = float(tk[-1] - tk[fit.first])
     n = tk.size - fit.first
     half_period = span / (n - 1)
@@ -1133,7 +1130,7 @@ def _decay(t: FloatArray, omega: FloatArray, rest: BoolArray, res: Resolution,
         limit = (fit.limit(), float(fit.se[3])) if regime == "cycle" else (0.0, 0.0)
         return Decay(regime, reason, rate=float(fit.p[2]), rate_se=rate_se,
                      level=float(fit.p[0]), level_se=level_se, limit=limit[0],
-                     limit_se=limit[1], start=float(tk[tail][0]), end=float(tk[-1]),
+                     limit_se=limit[1], start=float(tk[fit.first]), end=float(tk[-1]),
                      n_extrema=n, amplitude_start=a0, amplitude_end=a1,
                      half_period=half_period, grows=grows)
 
