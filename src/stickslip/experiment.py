@@ -715,6 +715,21 @@ def _monotonic(values: FloatArray, tolerance: FloatArray) -> BoolArray:
     return out
 
 
+def _record_end(t: FloatArray, omega: FloatArray, end: float, period: float, top: float,
+                bottom: float) -> str:
+    """Why the record does not end on the steady cycles that end at ``end`` [s] (period
+    ``period`` [s], extremes within ``[bottom, top]`` [rad/s]), or "": it must not hold more than
+    1.5 periods without a new cycle (the oscillation stopped), nor a partial cycle beyond them."""
+    after = float(t[-1]) - end
+    if after > 1.5 * period:
+        return (f"the oscillation stopped: no new cycle in the last {after:.3g} s (period "
+                f"{period:.3g} s)")
+    tail = omega[t >= end]
+    if tail.size and (tail.max() > top or tail.min() < bottom):
+        return "the last, partial cycle leaves the range of the steady cycles"
+    return ""
+
+
 def _periodic(cycles: Sequence[Cycle], t: FloatArray, omega: FloatArray, res: Resolution,
               s: ExperimentSettings) -> _Verdict:
     """The periodic hypothesis: trailing cycles that agree (module docstring, step 6)."""
@@ -759,14 +774,9 @@ def _periodic(cycles: Sequence[Cycle], t: FloatArray, omega: FloatArray, res: Re
                         f"cycles still change: the {_FEATURES[worst]} changed by {change:.3g} over "
                         f"the last cycle (tolerance {tol[worst]:.3g}); {n} agreeing cycle(s) at "
                         f"the end, {s.min_cycles} needed")
-    after = float(t[-1]) - cycles[-1].end
-    if after > 1.5 * ref[2]:
-        return _Verdict(False, math.nan, f"the oscillation stopped: no new cycle in the last "
-                        f"{after:.3g} s (period {ref[2]:.3g} s)")
-    tail = omega[t >= cycles[-1].end]
-    if tail.size and (tail.max() > ref[0] + tol[0] or tail.min() < ref[1] - tol[1]):
-        return _Verdict(False, math.nan,
-                        "the last, partial cycle leaves the range of the steady cycles")
+    why = _record_end(t, omega, cycles[-1].end, ref[2], ref[0] + tol[0], ref[1] - tol[1])
+    if why:
+        return _Verdict(False, math.nan, why)
     steady = tuple(dataclasses.replace(c, settled=i >= k - n) for i, c in enumerate(cycles))
     return _Verdict(True, cycles[k - n].start,
                     f"{n} cycles agree within the {how} (extremes +-{tol[0]:.2g} rad/s, period "
@@ -809,15 +819,11 @@ def _stick_reset(cycles: Sequence[Cycle], t: FloatArray, omega: FloatArray, omeg
         return _Verdict(False, math.nan, f"the last cycle does not end in the state it starts "
                         f"from: its {names[i]} changed by {x1[i] - x0[i]:.3g} {units[i]} "
                         f"(tolerance {tol[i]:.2g})")
-    period = last.period
-    if float(t[-1]) - last.end > 1.5 * period:
-        return _Verdict(False, math.nan, f"the oscillation stopped: no new cycle in the last "
-                        f"{float(t[-1]) - last.end:.3g} s (period {period:.3g} s)")
-    tail = omega[t >= last.end]
     band = s.tolerance_factor * res.velocity
-    if tail.size and (tail.max() > last.omega_max + band or tail.min() < last.omega_min - band):
-        return _Verdict(False, math.nan,
-                        "the last, partial cycle leaves the range of the last cycle")
+    why = _record_end(t, omega, last.end, last.period, last.omega_max + band,
+                      last.omega_min - band)
+    if why:
+        return _Verdict(False, math.nan, why)
     steady = tuple(dataclasses.replace(c, settled=c is last) for c in cycles)
     return _Verdict(True, last.start, f"one complete stick-slip cycle that ends in the state it "
                     f"starts from, after a stick phase (string twist within {tol[0]:.2g} rad, "
