@@ -64,6 +64,8 @@ experiment:
   min_cycles: 2             # agreeing complete cycles needed for a periodic steady state
   min_steady_periods: 2.0   # [-] a constant velocity must hold for this many oscillation periods
   min_steady_s: 5.0         # [s] ... and at least this long
+  decay_level: 0.0027       # [-] level of the decay fit's tests (a record that ends still decaying)
+  min_decay_extrema: 6      # fewest extrema of a decay fit
   timeseries_u_c: []        # [V] voltages of the time-series figure (Fig. 13); [] = automatic
   timeseries_count: 4       # how many voltages the automatic choice shows
 

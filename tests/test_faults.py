@@ -860,6 +860,9 @@ def fault_run(tmp_path_factory):
     (raw / "model" / "condition.yaml").write_text("id: model\n")
     load_condition(raw / "noise", SETTINGS)  # the loader accepts it
     first = snakemake("--cores", "2", cwd=workdir, timeout=900)
+    summary = workdir / "results" / "summary.csv"
+    first_summary = (pd.read_csv(summary, dtype=str, keep_default_na=False)
+                     if summary.exists() else None)
     empty = workdir / "only_invalid"
     empty.mkdir()
     shutil.copytree(raw / "model", empty / "model")
@@ -867,6 +870,7 @@ def fault_run(tmp_path_factory):
     before = report.read_text() if report.exists() else ""
     second = snakemake("--cores", "2", "--config", f"raw={empty}", cwd=workdir, timeout=900)
     return SimpleNamespace(workdir=workdir, first=first, second=second, first_report=before,
+                           first_summary=first_summary,
                            report=report.read_text() if report.exists() else "")
 
 
@@ -885,8 +889,7 @@ def test_a_condition_that_cannot_be_identified_beside_a_good_one(fault_run) -> N
     good = json.loads((w / "results/conditions/good/params.json").read_text())
     assert good["status"] == "identified" and good["parameters"]["T_sl"]["value"] > 0
     assert "verdict" in json.loads((w / "results/conditions/good/discrepancy.json").read_text())
-    summary = pd.read_csv(w / "results/summary.csv", dtype=str, keep_default_na=False)
-    rows = summary.set_index("condition")
+    rows = run.first_summary.set_index("condition")
     assert rows.loc["noise", "failures"].startswith("identification: failed")
     assert rows.loc["good", "failures"] == "" and rows.loc["good", "T_sl"] != ""
 

@@ -257,6 +257,10 @@ properties:
                            description: "periods a constant velocity must hold [-]"}
       min_steady_s: {type: number, exclusiveMinimum: 0, default: 5.0,
                      description: "shortest steady part of a constant velocity [s]"}
+      decay_level: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.5, default: 0.0027,
+                    description: "two-sided level of the decay fit's tests (3 sigma) [-]"}
+      min_decay_extrema: {type: integer, minimum: 4, default: 6,
+                          description: "fewest extrema of a decay fit"}
       timeseries_u_c:
         type: array
         items: {type: number}
