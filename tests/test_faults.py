@@ -52,7 +52,7 @@ from stickslip.logs import (
     write_run_csv,
 )
 from stickslip.report import Section, with_failures
-from stickslip.tracking import ConditionResults, summary_row
+from stickslip.report.tracking import ConditionResults, summary_row
 from stickslip.workflow import (
     FAILED,
     SKIPPED,
@@ -595,7 +595,7 @@ _DAMAGE = {
 
 @pytest.mark.parametrize("damage", list(_DAMAGE))
 def test_damaged_history(tmp_path: Path, stage, damage: str) -> None:
-    from stickslip import tracking as tr
+    from stickslip.report import tracking as tr
 
     files = _results(tmp_path)
     inputs = {"records": files["records"], "params": files["params"],

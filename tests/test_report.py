@@ -13,34 +13,39 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
+import stickslip
 from stickslip import report
 from stickslip.model import NOMINAL
-from stickslip.plotting import plot_friction_laws, save_figure
 from stickslip.report import (
     NA,
     Report,
     Section,
-    comparison_table,
     dangling_links,
     details,
     figure_html,
     format_cell,
-    format_intervals,
     html_table,
-    intervals_table,
-    is_interval_list,
-    model_section,
     paragraph,
-    properties_table,
     render_html,
     run_dependent,
     save_png,
     short_commit,
     strip_png_metadata,
-    thresholds_table,
     without_run_dependent,
     write_report,
 )
+from stickslip.report import model as report_model
+from stickslip.report.friction import plot_friction_laws
+from stickslip.report.model import (
+    comparison_table,
+    format_intervals,
+    intervals_table,
+    is_interval_list,
+    model_section,
+    properties_table,
+    thresholds_table,
+)
+from stickslip.report.style import save_figure
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 DATA_URI = re.compile(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"')
@@ -77,7 +82,7 @@ def sample_thresholds(name: str = "nominal") -> dict:
         "omega_scan": {"value": [1.4e-12, 36.8], "unit": "rad/s", "description": "scan"},
         "notes": [],
         "conventions": {"infinity": 'unbounded interval ends are the string "inf"'},
-        report.DOCUMENTED_PARAMETERS_KEY: NOMINAL.to_documented_dict(),
+        report_model.DOCUMENTED_PARAMETERS_KEY: NOMINAL.to_documented_dict(),
     }
 
 
@@ -241,8 +246,8 @@ def test_properties_table():
 
 
 def test_parameters_table_documented_or_plain():
-    documented = report.parameters_table(NOMINAL.to_documented_dict())
-    plain = report.parameters_table(NOMINAL.to_dict())
+    documented = report_model.parameters_table(NOMINAL.to_documented_dict())
+    plain = report_model.parameters_table(NOMINAL.to_dict())
     pd.testing.assert_frame_equal(documented, plain)
     row = documented.set_index("parameter").loc["J_u"]
     assert row["value"] == NOMINAL.J_u and row["unit"] == "kg m^2/rad"
@@ -301,7 +306,7 @@ def test_model_section_from_the_real_thresholds(png_file):
     data = json.loads(json.dumps(thresholds.compute_thresholds(NOMINAL).to_dict()))
     section = model_section({"nominal": data}, {"nominal": png_file})
     text = htmllib.unescape("\n".join(section.subsections[0].blocks))
-    quantities = [key for key, entry in data.items() if report.is_quantity(entry)]
+    quantities = [key for key, entry in data.items() if report_model.is_quantity(entry)]
     assert {"u_E", "u_h1", "d_min"} <= set(quantities)
     for key in quantities:
         value = data[key]["value"]
@@ -324,7 +329,7 @@ def test_render_html_is_self_contained_and_escaped(png_file):
     html = render_html(Report(title="Title <&>", sections=sections, config=config))
     assert html.startswith("<!DOCTYPE html>")
     assert "<title>Title &lt;&amp;&gt;</title>" in html
-    assert f"stickslip {report.__version__}" in html
+    assert f"stickslip {stickslip.__version__}" in html
     assert "<code>parameter_sets.nominal</code>" in html and "&lt;T&gt;" in html
     # unique anchors for equal titles, and the table of contents links them
     assert 'id="results"' in html and 'id="results-2"' in html

@@ -17,11 +17,11 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from stickslip import summary as sm
-from stickslip import tracking as tr
 from stickslip.continuation import OVERLAY_COLORS
 from stickslip.model import NOMINAL
 from stickslip.report import NA, RUN_DEPENDENT_CLASS, Report, Section, render_html, slug
+from stickslip.report import summary as sm
+from stickslip.report import tracking as tr
 from stickslip.workflow import folder_checksum
 
 T0 = datetime(2026, 1, 5, 9, 0, tzinfo=UTC)

@@ -107,9 +107,9 @@ from matplotlib.figure import Figure
 from scipy.optimize import brentq
 
 from .model import FrictionLaw, Parameters
-from .plotting import COLORS, new_figure, style
-from .plotting import label as axis_label
-from .report import Section, details, figure_html, html_table, paragraph
+from .report.html import Section, details, figure_html, html_table, paragraph
+from .report.style import COLORS, new_figure, style
+from .report.style import label as axis_label
 from .simulate import PoincareSection, State, flow, simulate, stable_max_step
 from .thresholds import compute_thresholds, equilibrium_branch, jacobian, voltage_at
 

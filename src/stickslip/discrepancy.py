@@ -1289,8 +1289,8 @@ def plot_evidence(result: ConditionDiscrepancy):
     """The evidence for the verdict, from the nominal model's residuals: (a) the structure the
     named (or, with no name, the strongest) candidate explains in slip, (b) the break-away
     torque against the preceding stick time, measured and as the candidate predicts it."""
-    from .plotting import COLORS, new_figure, style
-    from .plotting import label as axis_label
+    from .report.style import COLORS, new_figure, style
+    from .report.style import label as axis_label
 
     d = result.diagnosis
     f, obs = d.fitter, d.fitter.obs
@@ -1379,7 +1379,7 @@ def plot_before_after(result: ConditionDiscrepancy, identified_table: pd.DataFra
     ext = result.extended_table
     if ext is not None and len(ext):
         ax_d, ax_p = fig.axes[0], fig.axes[1]
-        from .plotting import COLORS
+        from .report.style import COLORS
 
         vib = ext[ext.kind.isin(["stick_slip", "slip"])]
         eq = ext[~ext.kind.isin(["stick_slip", "slip"])]
@@ -1399,8 +1399,8 @@ def plot_timeseries_comparison(result: ConditionDiscrepancy, condition: Conditio
     """Measured lower-disc velocity of a few vibrating steady-state runs from rest (low, middle,
     high ``u_c``), with the identified (before) and the extended (after) model's simulation of
     the same logged voltage: the last 20 s of each."""
-    from .plotting import COLORS, new_figure, style
-    from .plotting import label as axis_label
+    from .report.style import COLORS, new_figure, style
+    from .report.style import label as axis_label
 
     before = {st.run: st for st in result.simulated["before"].states} \
         if "before" in result.simulated else {}
@@ -1442,7 +1442,7 @@ def run_condition(folder: str, loader: Mapping[str, Any], params_file: str, expe
                   timeseries_png: str) -> ConditionDiscrepancy:
     """What the ``diagnose_discrepancy`` rule runs: load, :func:`analyse`, write, draw."""
     from .logs import load_condition
-    from .plotting import save_figure
+    from .report.style import save_figure
 
     condition = load_condition(folder, loader)
     identified = Parameters.load(params_file)
@@ -1493,7 +1493,7 @@ def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str,
     """The report's "What the model gets wrong" section: per condition the verdict in a
     sentence, the evidence of the winning candidate, the diagram before and after, the tests
     and the errors."""
-    from .report import Section, details, figure_html, html_table, paragraph
+    from .report.html import Section, details, figure_html, html_table, paragraph
 
     blocks = [paragraph(
         "Where the identified model disagrees with the measurements, and why. Each candidate "

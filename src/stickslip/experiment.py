@@ -183,8 +183,8 @@ from scipy.stats import kendalltau
 from scipy.stats import t as student_t
 
 from .logs import Condition, Run
-from .plotting import COLORS, label, new_figure, save_figure, style
-from .report import Section, details, figure_html, html_table, paragraph, slug
+from .report.html import Section, details, figure_html, html_table, paragraph, slug
+from .report.style import COLORS, label, new_figure, save_figure, style
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

@@ -16,6 +16,7 @@ full disk) is not caught here: only per-condition work is guarded.
 
 from __future__ import annotations
 
+import ast
 import base64
 import hashlib
 import json
@@ -184,3 +185,80 @@ def split_failed(paths: Iterable[str | Path]) -> tuple[list[str], dict[str, dict
         else:
             failed[Path(path).parent.name] = record
     return ok, failed
+
+
+# -- the package sources a job depends on ---------------------------------------------------------
+PACKAGE = "stickslip"
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def module_file(module: str, package_dir: Path = PACKAGE_DIR) -> Path | None:
+    """The source file of the package module ``module`` (dotted, relative to the package:
+    ``"report.style"``), or None if there is none."""
+    base = package_dir.joinpath(*module.split("."))
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def module_imports(path: str | Path, package_dir: Path = PACKAGE_DIR) -> set[str]:
+    """The package modules (dotted, relative to the package) that the source file ``path``
+    imports: absolute (``from stickslip.x import y``, ``import stickslip.x``) and relative
+    imports, the latter resolved against the file's own subpackage (``from .html import x`` in
+    ``report/style.py`` is ``report.html``); ``from p import m`` counts ``p.m`` if ``m`` is a
+    module. Read from the source, nothing is imported."""
+    path = Path(path)
+    try:
+        here = list(path.resolve().relative_to(package_dir).parts[:-1])
+    except ValueError:  # a file outside the package (a workflow script)
+        here = None
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            found.update(a.name.removeprefix(PACKAGE + ".") for a in node.names
+                         if a.name.startswith(PACKAGE + "."))
+            continue
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        if node.level > 0:
+            if here is None or node.level - 1 > len(here):
+                continue
+            base = here[:len(here) - (node.level - 1)] + (node.module or "").split(".")
+        elif node.module == PACKAGE or (node.module or "").startswith(PACKAGE + "."):
+            base = node.module.split(".")[1:]
+        else:
+            continue
+        base = [part for part in base if part]
+        if base:
+            found.add(".".join(base))
+        found.update(".".join([*base, a.name]) for a in node.names)
+    return {m for m in found if module_file(m, package_dir) is not None}
+
+
+def package_sources(modules: Iterable[str], package_dir: Path = PACKAGE_DIR) -> list[str]:
+    """Source files of ``modules`` and of every package module they import, transitively,
+    with the ``__init__.py`` of every package on the way (importing ``report.style`` runs
+    ``report/__init__.py``) and this module (every script runs through it)."""
+    todo = [*modules, "workflow"]
+    files: set[Path] = {package_dir / "__init__.py"}
+    seen: set[str] = set()
+    while todo:
+        module = todo.pop()
+        if module in seen:
+            continue
+        seen.add(module)
+        parts = module.split(".")
+        todo.extend(".".join(parts[:k]) for k in range(1, len(parts)))
+        path = module_file(module, package_dir)
+        if path is None:
+            raise ValueError(f"module {PACKAGE}.{module} not found in {package_dir}")
+        files.add(path)
+        todo.extend(module_imports(path, package_dir))
+    return sorted(str(f) for f in files)
+
+
+def script_sources(script: str | Path, package_dir: Path = PACKAGE_DIR) -> list[str]:
+    """:func:`package_sources` of the package modules a workflow script imports: the inputs
+    that make its job rerun when the code it runs changes."""
+    return package_sources(module_imports(script, package_dir), package_dir)

@@ -2,7 +2,6 @@
 # files (inputs of every job that runs package code), params and the report's section files.
 # No rules are defined here (Snakemake's linter wants functions and rules in separate files).
 
-import ast
 import copy
 import importlib.util
 import re
@@ -11,6 +10,7 @@ from pathlib import Path
 from stickslip.config import check_config
 from stickslip.logs import discover_conditions
 from stickslip.model import PARAMETER_SETS as BUILTIN_PARAMETER_SETS
+from stickslip.workflow import script_sources as _script_sources
 
 # ---------------------------------------------------------------------------------------------
 # Parameter sets
@@ -122,67 +122,19 @@ def parameter_file(wildcards):
 
 # ---------------------------------------------------------------------------------------------
 # Package sources: Snakemake does not rerun a script job when the package code it calls changes,
-# so the jobs take the package's source files as inputs (mtime trigger).
+# so the jobs take the package's source files as inputs (mtime trigger): those of the modules
+# the job's script imports and, transitively, theirs (stickslip.workflow.script_sources).
 # ---------------------------------------------------------------------------------------------
-PACKAGE = "stickslip"
-PACKAGE_DIR = Path(importlib.util.find_spec(PACKAGE).origin).parent
+PACKAGE_DIR = Path(importlib.util.find_spec("stickslip").origin).parent
+SCRIPTS = Path(workflow.main_snakefile).parent / "workflow" / "scripts"
+REPORT_TEMPLATES = sorted(str(p) for p in (PACKAGE_DIR / "report" / "templates").glob("*.j2"))
 
 
-def _module_file(module):
-    spec = importlib.util.find_spec(f"{PACKAGE}.{module}")
-    if spec is None or spec.origin is None:
-        raise ValueError(
-            f"module {PACKAGE}.{module} not found (looked in {PACKAGE_DIR})"
-        )
-    return Path(spec.origin)
-
-
-def _package_imports(path):
-    """Names of the stickslip modules that the source file ``path`` imports."""
-    found = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-        if isinstance(node, ast.Import):
-            for alias in node.names:
-                if alias.name.startswith(f"{PACKAGE}."):
-                    found.add(alias.name.removeprefix(f"{PACKAGE}."))
-        elif isinstance(node, ast.ImportFrom):
-            if node.level > 0:  # relative: from .model import ... / from . import model
-                base = node.module
-            elif node.module == PACKAGE or (node.module or "").startswith(
-                f"{PACKAGE}."
-            ):
-                base = node.module.removeprefix(PACKAGE).lstrip(".") or None
-            else:
-                continue
-            if base:
-                found.add(base)
-            else:
-                found.update(alias.name for alias in node.names)
-    return {name for name in found if importlib.util.find_spec(f"{PACKAGE}.{name}")}
-
-
-def package_sources(*modules, templates=False):
-    """Source files of the package modules ``modules`` and of every package module they import
-    (transitively), plus ``__init__.py``, ``workflow.py`` (every script runs through it: its
-    logging and its isolation of a condition's failure) and, if ``templates``, the report
-    templates.
-
-    Without ``modules``: every ``*.py`` file of the package, and the templates.
-    """
-    if not modules:
-        files = set(PACKAGE_DIR.rglob("*.py"))
-        templates = True
-    else:
-        files, todo = set(), [*modules, "workflow"]
-        while todo:
-            path = _module_file(todo.pop())
-            if path not in files:
-                files.add(path)
-                todo.extend(_package_imports(path))
-    files.add(PACKAGE_DIR / "__init__.py")
-    if templates:
-        files.update((PACKAGE_DIR / "templates").glob("*.j2"))
-    return sorted(str(f) for f in files)
+def script_sources(name, templates=False):
+    """The package's source files that the workflow script ``name`` runs (with the report
+    templates if ``templates``)."""
+    files = _script_sources(SCRIPTS / f"{name}.py", PACKAGE_DIR)
+    return files + (REPORT_TEMPLATES if templates else [])
 
 
 # ---------------------------------------------------------------------------------------------

@@ -22,7 +22,7 @@ wildcard_constraints:
 rule continue_orbits:
     input:
         parameter_file=parameter_file,
-        sources=package_sources("continuation"),
+        sources=script_sources("continue_orbits"),
     output:
         table="results/model/{parameter_set}/continuation.csv",
         points="results/model/{parameter_set}/points.json",
@@ -51,7 +51,7 @@ rule continue_orbits:
 rule continue_variant:
     input:
         parameter_file=lookup(VARIANTS, "base_files"),
-        sources=package_sources("continuation"),
+        sources=script_sources("continue_orbits"),
     output:
         table="results/continuation/variants/{variant}/continuation.csv",
         points="results/continuation/variants/{variant}/points.json",
@@ -80,7 +80,7 @@ rule continue_variant:
 rule continue_orbits_condition:
     input:
         model="results/conditions/{condition}/params.json",
-        sources=package_sources("continuation"),
+        sources=script_sources("continue_orbits"),
     output:
         table="results/conditions/{condition}/continuation.csv",
         points="results/conditions/{condition}/points.json",
@@ -126,7 +126,7 @@ rule build_continuation_section:
         experiment_summaries=valid_condition_outputs(
             "results/conditions/{condition}/experiment_summary.json"
         ),
-        sources=package_sources("continuation", "report"),
+        sources=script_sources("build_continuation_section"),
     output:
         section="results/report/sections/continuation.json",
     log:

@@ -13,7 +13,7 @@ rule diagnose_discrepancy:
         experiment_summary="results/conditions/{condition}/experiment_summary.json",
         points="results/conditions/{condition}/points.json",
         continuation="results/conditions/{condition}/continuation.csv",
-        sources=package_sources("discrepancy"),
+        sources=script_sources("diagnose_discrepancy"),
     output:
         document="results/conditions/{condition}/discrepancy.json",
         extended="results/conditions/{condition}/extended/continuation.csv",
@@ -59,7 +59,7 @@ rule build_discrepancy_section:
         timeseries=valid_condition_outputs(
             "results/conditions/{condition}/figures/discrepancy_timeseries.png"
         ),
-        sources=package_sources("discrepancy", "report"),
+        sources=script_sources("build_discrepancy_section"),
     output:
         section="results/report/sections/discrepancy.json",
     log:

@@ -8,7 +8,7 @@ rule analyse_steady_states:
     input:
         record="results/conditions/{condition}/ingest.json",
         files=condition_files,
-        sources=package_sources("experiment"),
+        sources=script_sources("analyse_steady_states"),
     output:
         table="results/conditions/{condition}/experiment.csv",
         summary="results/conditions/{condition}/experiment_summary.json",
@@ -58,7 +58,7 @@ rule build_experiment_section:
         timeseries=valid_condition_outputs(
             "results/conditions/{condition}/figures/experiment_timeseries.png"
         ),
-        sources=package_sources("experiment", "report"),
+        sources=script_sources("build_experiment_section"),
     output:
         section="results/report/sections/experiment.json",
     log:

@@ -11,7 +11,7 @@ rule identify_models:
     input:
         records=valid_ingest_records,
         files=valid_condition_files,
-        sources=package_sources("identify"),
+        sources=script_sources("identify_models"),
     output:
         joint="results/identification/joint.json",
         samples="results/identification/friction_samples.csv",
@@ -35,7 +35,7 @@ rule write_identified_model:
     input:
         joint="results/identification/joint.json",
         samples="results/identification/friction_samples.csv",
-        sources=package_sources("identify", "thresholds", "plotting"),
+        sources=script_sources("write_identified_model"),
     output:
         params="results/conditions/{condition}/params.json",
         friction_fit="results/conditions/{condition}/friction_fit.csv",
@@ -57,7 +57,7 @@ rule build_identification_section:
     input:
         params=valid_condition_outputs("results/conditions/{condition}/params.json"),
         figures=valid_condition_outputs("results/conditions/{condition}/figures/friction_fit.png"),
-        sources=package_sources("report", "plotting"),
+        sources=script_sources("build_identification_section"),
     output:
         section="results/report/sections/identification.json",
     log:

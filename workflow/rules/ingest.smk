@@ -8,7 +8,7 @@ REPORT_SECTIONS.append("data")
 checkpoint ingest_condition:
     input:
         files=condition_files,
-        sources=package_sources("logs"),
+        sources=script_sources("ingest_condition"),
     output:
         record="results/conditions/{condition}/ingest.json",
     log:
@@ -30,7 +30,7 @@ checkpoint ingest_condition:
 rule build_data_section:
     input:
         records=expand("results/conditions/{condition}/ingest.json", condition=CONDITIONS),
-        sources=package_sources("report"),
+        sources=script_sources("build_data_section"),
     output:
         section="results/report/sections/data.json",
     log:

@@ -4,7 +4,7 @@
 # stickslip.report. This file is included after every stage's (the Snakefile's last include):
 # it reads REPORT_SECTIONS, the rules defined so far and their benchmark files.
 
-from stickslip.tracking import git_commit, software_versions
+from stickslip.report.tracking import git_commit, software_versions
 
 # The summary comes first in the report, the comparison and the provenance last.
 REPORT_SECTIONS.insert(0, "summary")
@@ -25,7 +25,7 @@ SOFTWARE = software_versions()
 rule plot_friction:
     input:
         parameters="results/model/{parameter_set}/parameters.json",
-        sources=package_sources("plotting"),
+        sources=script_sources("plot_friction"),
     output:
         figure=report(
             "results/model/{parameter_set}/friction.png",
@@ -55,7 +55,7 @@ rule build_model_section:
         figures=expand(
             "results/model/{parameter_set}/friction.png", parameter_set=PARAMETER_SETS
         ),
-        sources=package_sources("report"),
+        sources=script_sources("build_model_section"),
     output:
         section="results/report/sections/model.json",
     log:
@@ -82,7 +82,7 @@ rule summarise_conditions:
             if DISCREPANCY
             else []
         ),
-        sources=package_sources("tracking"),
+        sources=script_sources("build_summary"),
     output:
         summary=report(
             "results/summary.csv",
@@ -109,7 +109,7 @@ rule build_summary_section:
             if DISCREPANCY
             else []
         ),
-        sources=package_sources("summary"),
+        sources=script_sources("build_summary_section"),
     output:
         section="results/report/sections/summary.json",
     log:
@@ -135,7 +135,7 @@ rule build_comparison_section:
             "results/conditions/{condition}/experiment_summary.json"
         ),
         samples=identification_samples,
-        sources=package_sources("summary"),
+        sources=script_sources("build_comparison_section"),
     output:
         section="results/report/sections/comparison.json",
         figure=report(
@@ -176,7 +176,7 @@ rule build_provenance_section:
             for f in report_section_files()
             if f != "results/report/sections/provenance.json"
         ],
-        sources=package_sources("summary"),
+        sources=script_sources("build_provenance_section"),
     output:
         section="results/report/sections/provenance.json",
     log:
@@ -199,7 +199,7 @@ rule build_provenance_section:
 rule render_report:
     input:
         sections=report_section_files(),
-        sources=package_sources("report", templates=True),
+        sources=script_sources("render_report", templates=True),
     output:
         html="reports/report.html",
     log:

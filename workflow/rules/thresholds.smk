@@ -6,7 +6,7 @@ REPORT_SECTIONS.append("model")
 rule compute_thresholds:
     input:
         parameter_file=parameter_file,
-        sources=package_sources("model", "thresholds"),
+        sources=script_sources("compute_thresholds"),
     output:
         thresholds="results/model/{parameter_set}/thresholds.json",
         parameters="results/model/{parameter_set}/parameters.json",

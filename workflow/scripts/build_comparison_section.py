@@ -9,8 +9,8 @@ from pathlib import Path
 import pandas as pd
 
 from stickslip.report import save_png
-from stickslip.summary import comparison_section, load_compared, plot_conditions
-from stickslip.tracking import read_summary
+from stickslip.report.summary import comparison_section, load_compared, plot_conditions
+from stickslip.report.tracking import read_summary
 from stickslip.workflow import setup_logging, split_failed
 
 setup_logging(snakemake.log[0])

@@ -5,7 +5,7 @@
 import json
 from pathlib import Path
 
-from stickslip.report import data_section
+from stickslip.report.data import data_section
 from stickslip.workflow import setup_logging
 
 setup_logging(snakemake.log[0])

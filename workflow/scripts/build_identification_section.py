@@ -6,8 +6,9 @@ import json
 from pathlib import Path
 
 from stickslip.model import Parameters
-from stickslip.plotting import plot_lower_friction_comparison
-from stickslip.report import identification_section, with_failures
+from stickslip.report import with_failures
+from stickslip.report.friction import plot_lower_friction_comparison
+from stickslip.report.identification import identification_section
 from stickslip.workflow import setup_logging, split_failed
 
 setup_logging(snakemake.log[0])

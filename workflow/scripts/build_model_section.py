@@ -6,7 +6,7 @@ import json
 import logging
 from pathlib import Path
 
-from stickslip.report import model_section
+from stickslip.report.model import model_section
 from stickslip.workflow import setup_logging
 
 setup_logging(snakemake.log[0])

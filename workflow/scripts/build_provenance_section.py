@@ -6,8 +6,8 @@ import json
 import logging
 from pathlib import Path
 
-from stickslip.summary import provenance_section
-from stickslip.tracking import checksums_by_condition, stage_times
+from stickslip.report.summary import provenance_section
+from stickslip.report.tracking import checksums_by_condition, stage_times
 from stickslip.workflow import setup_logging
 
 setup_logging(snakemake.log[0])

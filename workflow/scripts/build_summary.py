@@ -8,7 +8,7 @@ the error is logged here and shown in the report's summary (stickslip.tracking.r
 
 import logging
 
-from stickslip.tracking import (
+from stickslip.report.tracking import (
     HistoryError,
     append_history,
     collect_results,

@@ -4,8 +4,8 @@
 
 import logging
 
-from stickslip.summary import summary_section
-from stickslip.tracking import (
+from stickslip.report.summary import summary_section
+from stickslip.report.tracking import (
     changes_since_other_data,
     read_history_for_report,
     read_json_by_condition,

@@ -7,7 +7,7 @@ import logging
 from pathlib import Path
 
 from stickslip.continuation import run_continuation
-from stickslip.plotting import save_figure
+from stickslip.report.style import save_figure
 from stickslip.workflow import run_condition_job, setup_logging
 
 setup_logging(snakemake.log[0])

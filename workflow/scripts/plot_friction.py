@@ -5,7 +5,8 @@
 import logging
 
 from stickslip.model import Parameters
-from stickslip.plotting import plot_friction_laws, save_figure
+from stickslip.report.friction import plot_friction_laws
+from stickslip.report.style import save_figure
 from stickslip.workflow import setup_logging
 
 setup_logging(snakemake.log[0])

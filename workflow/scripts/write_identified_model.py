@@ -9,7 +9,8 @@ from pathlib import Path
 import pandas as pd
 
 from stickslip.model import Parameters
-from stickslip.plotting import plot_friction_fit, save_figure
+from stickslip.report.friction import plot_friction_fit
+from stickslip.report.style import save_figure
 from stickslip.thresholds import compute_thresholds
 from stickslip.workflow import (
     failure_of,

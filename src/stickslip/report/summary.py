@@ -26,16 +26,15 @@ from markupsafe import escape
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from .continuation import (
+from ..continuation import (
     EXPERIMENT_EQUILIBRIUM,
     EXPERIMENT_VIBRATION,
     OVERLAY_COLORS,
     load_diagram,
     plot_overlay,
 )
-from .model import UNITS, Parameters
-from .plotting import style
-from .report import (
+from ..model import UNITS, Parameters
+from .html import (
     NA,
     Section,
     details,
@@ -47,6 +46,7 @@ from .report import (
     short_commit,
     slug,
 )
+from .style import style
 from .tracking import VERDICT_SEPARATOR
 
 #: The parameters the summary table shows: the lower-disc friction of eq. (4), identified per
