@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from .logs import LoaderSettings, LogFormatError, load_condition
+from .results import FAILED, SKIPPED, failure_of, status_document
 
 log = logging.getLogger(__name__)
 
@@ -94,37 +95,9 @@ def ingest_condition(folder: str | Path, settings: LoaderSettings | Mapping[str,
 
 
 # -- one condition's failure ----------------------------------------------------------------------
-FAILED, SKIPPED = "failed", "skipped"
 #: A blank 1x1 PNG: what a figure output of a failed job holds.
 _BLANK_PNG = base64.b64decode(
     "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAQAAAC1HAwCAAAAC0lEQVR42mNkYAAAAAYAAjCB0C8AAAAASUVORK5CYII=")
-
-
-def status_document(status: str, stage: str, message: str, log_file: str | None = None,
-                    condition: str | None = None) -> dict[str, Any]:
-    """What a JSON output of a job that failed (or was skipped because an upstream result
-    failed) holds instead of its result."""
-    return {"status": status, "stage": stage, "condition": condition, "message": message,
-            "log": log_file}
-
-
-def failure_of(document: Mapping[str, Any] | str | Path) -> dict[str, Any] | None:
-    """The status document if ``document`` (a parsed result or a JSON file) says its job failed
-    or was skipped (:func:`status_document`, or a ``params.json`` of a condition that could not
-    be identified); None for a result."""
-    if not isinstance(document, Mapping):
-        path = Path(document)
-        if path.suffix != ".json" or not path.is_file():
-            return None
-        try:
-            document = json.loads(path.read_text())
-        except (OSError, ValueError):
-            return None
-        if not isinstance(document, Mapping):
-            return None
-    if document.get("status") in (FAILED, SKIPPED):
-        return dict(document)
-    return None
 
 
 def write_status_outputs(outputs: Iterable[str | Path], record: Mapping[str, Any]) -> None:

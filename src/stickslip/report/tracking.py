@@ -89,7 +89,7 @@ from typing import Any
 import pandas as pd
 
 from ..logs import Problem, _cut, _shown
-from ..workflow import failure_of
+from ..results import failure_of
 
 #: Columns of the summary before the parameters, and after them.
 LEADING_COLUMNS: tuple[str, ...] = (
