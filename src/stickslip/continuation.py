@@ -216,7 +216,7 @@ class ContinuationSettings:
     newton_tol: float = 1e-8
     max_newton: int = 8
     ds_max: float = 0.05
-    ds_min: float = 1e-7
+    ds_min: float = 1e-8
     fd_step: float = 1e-6
     hopf_amplitude: float = 0.02
     seeds: tuple[float, ...] = (1.0,)

@@ -202,6 +202,8 @@ properties:
                  description: "simulate before/after and the extended diagram"}
       sweep_step: {type: number, exclusiveMinimum: 0, default: 0.1,
                    description: "voltage step of the extended model's diagram [V]"}
+      unit_s: {type: number, exclusiveMinimum: 0, default: 10.0,
+               description: "length of the stretches of a run that are the units of the held-out tests [s]"}
 
   amplifier:
     description: >-
