@@ -1345,8 +1345,8 @@ def _identify_group(conditions: Sequence[Condition], prepared: Mapping[str, list
     known = [{k: float(v) for k, v in c.info.known.items()} for c in conditions]
     runs = [r for n in names for r in prepared[n]]
     ee = fit_equation_error(runs, names, known, settings, defaults=defaults)
-    log.info("equation error (%s): %d upper and %d lower windows; held %s", ", ".join(names),
-             ee.n_windows_upper, ee.n_windows_lower,
+    log.info("equation error: %d upper and %d lower windows (%s); held %s",
+             ee.n_windows_upper, ee.n_windows_lower, ", ".join(names),
              {names[c]: sorted(h) for c, h in enumerate(ee.held) if h} or "none")
     if any(ee.unresolved):
         raise _Unidentifiable(next(u for u in ee.unresolved if u)[0])
