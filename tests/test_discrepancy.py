@@ -9,12 +9,15 @@ new data); the seed and strength are in every failure message.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import json
 import math
 import os
 import zlib
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from stickslip import discrepancy as D
@@ -167,3 +170,141 @@ def test_heat_proxy_cools_over_pauses():
     assert gap > 60.0  # the rig pauses between runs
     # Across the pause the state decays, then the power heats it again.
     assert heat[k] < heat[k - 1]
+
+
+# -- any lab's logs: friction without a Stribeck drop, runs in one direction only ---------------
+#: Friction without a Stribeck drop (T_sl = T_cl): no stick-slip, the discs near equilibrium.
+FLAT = NOMINAL.replace(T_sl=NOMINAL.T_cl, name="flat")
+#: A lab without negative-voltage runs: the upper disc only ever slips forwards.
+ONE_DIRECTION = dataclasses.replace(SMALL, negative_staircase=False)
+#: The identification's entries for what such data do not determine (params.json).
+UNDETERMINED = {n: {"value": 0.0, "unit": "N m" if n == "dT_su" else "N m s/rad",
+                    "status": "undetermined", "held_at": "default (symmetric friction)",
+                    "reason": "no slip of the upper disc in the negative direction in any run",
+                    "standard_error": None, "ci95": None} for n in ("dT_su", "db_u")}
+
+
+@functools.cache
+def flat_verdict() -> tuple[D.Diagnosis, str]:
+    _, seed = draw("flat")
+    spec = rig.ConditionSpec(INFO, FLAT, rig.Effect("none", 0.0))
+    cond = Condition(INFO, tuple(r.run for r in rig.record_condition(spec, rig.Sensing(), SMALL,
+                                                                      seed)))
+    d = D.diagnose(D.observations(cond, NOMINAL.k_m), {"omega_sl": 1.0, "delta_sl": 1.5})
+    return d, f"flat friction, rig seed {seed} (STICKSLIP_TEST_SEED={SESSION_SEED})"
+
+
+def test_flat_friction_without_effect_gives_none():
+    """No Stribeck drop, nothing hidden: the verdict is none (no false `unexplained`), the shape
+    is held and said to be, and the lower disc's scale is not shrunk."""
+    d, where = flat_verdict()
+    tests = [(t.candidate, t.base, round(t.gain, 4), t.p_value) for t in d.tests]
+    assert d.verdict == ["none"], f"{where}: verdict {d.verdict}; tests {tests}"
+    assert d.fitter.held["omega_sl"]["source"] == "design", (where, d.fitter.held)
+    assert "Stribeck drop" in d.fitter.held["delta_sl"]["reason"]
+    v = d.fitter.values(d.nominal)
+    for name in ("k_theta", "J_A", "T_cl"):
+        assert abs(v[name] / getattr(FLAT, name) - 1) < 0.01, (where, name, v[name])
+
+
+@pytest.fixture(scope="module")
+def one_direction(tmp_path_factory):
+    """Memory hidden in logs without negative-voltage runs, ``dT_su``, ``db_u`` held as the
+    identification marks them in params.json, analysed with the simulator replaced by a
+    recorder of the models it is handed (the measured experiment stands in for their
+    simulations)."""
+    strength, seed = draw("frictional_memory")
+    spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect("frictional_memory", strength))
+    cond = Condition(INFO, tuple(r.run for r in rig.record_condition(
+        spec, rig.Sensing(), ONE_DIRECTION, seed)))
+    measured = X.analyse_condition(cond)
+    identified = NOMINAL.replace(dT_su=0.0, db_u=0.0)
+    params_json = identified.to_documented_dict()
+    params_json["parameters"].update(UNDETERMINED)
+    path = tmp_path_factory.mktemp("one_direction") / "params.json"
+    path.write_text(json.dumps(params_json))
+    held = D.undetermined_parameters(path)
+    handed: list[D.SimulationModel] = []
+
+    def simulated_experiment(model, condition, settings=None):
+        handed.append(model)
+        return measured
+
+    def sweep_diagram(model, u_max, step, u_min=None, refine=6):
+        handed.append(model)
+        return pd.DataFrame(columns=D.SWEEP_COLUMNS), {"E": {"u_c": None}, "model": ""}
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(D, "simulated_experiment", simulated_experiment)
+        mp.setattr(D, "sweep_diagram", sweep_diagram)
+        result = D.analyse(cond, identified, measured.table, measured.summary, None,
+                           D.DiscrepancySettings(), held=held)
+    where = (f"one direction, frictional_memory {strength:.4g}, rig seed {seed} "
+             f"(STICKSLIP_TEST_SEED={SESSION_SEED})")
+    return result, handed, where
+
+
+def test_one_direction_holds_the_asymmetry_and_simulates_only_valid_models(one_direction):
+    result, handed, where = one_direction
+    doc = result.document
+    for name in ("dT_su", "db_u"):
+        assert doc["held"][name]["source"] == "params.json", (where, doc["held"])
+        for fit in ("nominal_refit", "extended_fit"):
+            assert doc[fit][name] == {"value": 0.0, "standard_error": None, "status": "held"}
+        for t in result.diagnosis.tests:  # every model of the forward selection
+            assert result.diagnosis.fitter.values(t.fit)[name] == 0.0, (where, t.candidate)
+    # identified, held-out nominal; with a cause named the extended model (runs, sweep) and
+    # its held-out fit
+    assert len(handed) == (5 if result.diagnosis.causes else 2), (where, doc["simulations"])
+    for model in handed:
+        p = model.params
+        assert abs(p.dT_su) <= p.T_su and abs(p.db_u) <= p.b_u, (where, p)
+        assert min(p.J_u, p.J_A, p.k_theta) > 0 and min(p.T_sl, p.T_cl, p.b_l) >= 0, (where, p)
+        for run in model.heat_of_run or [""]:  # (thermal drift: each run's friction)
+            law = model.law_of_run(run)
+            assert law.T_sl >= 0 and law.T_cl >= 0 and law.b_l >= 0, (where, law)
+    assert all(s["simulated"] for s in doc["simulations"].values()), doc["simulations"]
+    assert result.diagnosis.verdict == ["frictional_memory"], (where, doc["summary"])
+
+
+def test_one_direction_design_finds_the_asymmetry_on_its_own(one_direction):
+    """Without params.json's entries the stage itself finds that the data do not determine
+    ``dT_su``, ``db_u`` (identical columns) and holds them, symmetric."""
+    result, _, where = one_direction
+    fitter = D.Fitter(result.diagnosis.fitter.obs, {"omega_sl": 1.0, "delta_sl": 1.5})
+    for name in ("dT_su", "db_u"):
+        entry = fitter.held[name]
+        assert entry["source"] == "design" and entry["value"] == 0.0, (where, entry)
+        assert "singular value" in entry["reason"], entry
+    assert fitter.identifiability["smallest_singular_values"][-1] >= D.SINGULAR_THRESHOLD
+
+
+def test_a_model_that_cannot_be_valid_is_not_simulated(one_direction):
+    """A fit with no valid model near it is reported, not raised."""
+    result, _, _ = one_direction
+    d = result.diagnosis
+    bad = dataclasses.replace(d.nominal, physical={**d.nominal.physical, "J_A": -0.01})
+    model, reason = D._valid_model(d.fitter, bad, NOMINAL, [])
+    assert model is None and "J_A" in reason and "must be > 0" in reason
+
+
+def test_constrained_least_squares_is_exact():
+    """Against scipy's bounded least squares on box constraints, and the forward/backward
+    levels of a level seen in one direction only (identical columns)."""
+    from scipy.optimize import lsq_linear
+
+    rng = np.random.default_rng(SESSION_SEED)
+    for _ in range(50):
+        A = rng.normal(size=(40, 5)) * rng.uniform(0.01, 100.0, 5)
+        y = rng.normal(size=40)
+        lb = rng.normal(size=5) * 0.05
+        ub = lb + rng.uniform(0.01, 0.2, 5)
+        G, h = np.vstack([np.eye(5), -np.eye(5)]), np.concatenate([lb, -ub])
+        x = D.constrained_lstsq(A, y, G, h)
+        ref = lsq_linear(A, y, bounds=(lb, ub), method="bvls", tol=1e-14).x
+        assert np.all(G @ x >= h)
+        assert np.sum((A @ x - y) ** 2) <= np.sum((A @ ref - y) ** 2) * (1 + 1e-7)
+    one_way = np.ones((4, 2))  # T_su and dT_su columns when every window slips forwards
+    x = D.constrained_lstsq(one_way, np.full(4, 0.4), np.array([[1, 1], [1, -1.0]]),
+                            np.zeros(2))
+    assert abs(x[1]) <= x[0] and math.isclose(x.sum(), 0.4)

@@ -15,9 +15,13 @@ Three blocks of equations, built from every run of a condition (:class:`Observat
             string damping at rest), and the level has one value per direction.
 
 The **nominal model** is eqs. (1)-(4) refitted in these equations (all of ``J_u, k_theta,
-T_su, dT_su, b_u, db_u, J_A, T_cl, T_sl - T_cl, b_l`` linear, ``omega_sl, delta_sl`` by
-variable projection). Each **candidate** (:data:`CANDIDATES`) adds the terms its physics
-predicts, with few parameters and in a general form, not the virtual set-up's exact formulas:
+T_su, dT_su, b_u, db_u, J_A, T_cl, T_sl, b_l`` linear, ``omega_sl, delta_sl`` by variable
+projection). The lower disc's and the break-away equations have no input, so their residual in
+torque shrinks with the lower disc's whole parameter scale: they are fitted divided by
+``k_theta`` (a residual in twist; :class:`Fitter`), or a model that frees the upper equation's
+``k_theta`` a little (generic terms) would gain there for nothing. Each **candidate**
+(:data:`CANDIDATES`) adds the terms its physics predicts, with few parameters and in a general
+form, not the virtual set-up's exact formulas:
 
 ``position_friction``  the Coulomb-Stribeck torque times ``1 + a cos theta_l + b sin theta_l``
                        (lower-disc angle; at break-away too)
@@ -54,6 +58,27 @@ significant, or ``["unexplained"]`` when no candidate but the generic terms are.
 ``alpha = 0.001`` and at most about a dozen tests per condition the nominal false-alarm rate is
 about 1 % per condition (Bonferroni); ``benchmarks/bench_discrepancy.py`` measures it.
 
+What the data do not determine, and valid models
+-------------------------------------------------
+Parameters the identification marks ``undetermined`` in ``params.json`` (runs in one direction
+only leave the upper disc's asymmetry ``dT_su, db_u`` open) are **held** at their values in
+every fit of the stage: nominal refit, candidates, generic terms, held-out fits. The stage
+finds further directions its own design does not determine and holds them too, saying so in
+``discrepancy.json`` (``held``, ``identifiability``): a zero column, a singular value of the
+column-scaled weighted design below :data:`SINGULAR_THRESHOLD` of the largest (the coefficient
+held is the asymmetry or nuisance that takes part, else the largest share), and the Stribeck
+shape ``omega_sl, delta_sl``: before its fit when the Stribeck drop is nil (within two standard
+errors; the shape has nothing to shape), after it when a direction of it has a standard error
+above :data:`SHAPE_SE_MAX` (in logarithms) or runs to its range's edge. (The nominal fit starts
+the shape from the best of the identified one and a small grid, the other models from the
+nominal fit's.) Every linear solve respects :func:`constraints` (the static intervals
+contain 0, i.e. the forward and backward levels ``T_su +- dT_su``, ``b_u +- db_u`` are >= 0;
+``T_sl, T_cl, b_l, c_theta, dwell_gain >= 0``; a ripple below 1; thermal changes that keep the
+friction non-negative), by an exact inequality-constrained least-squares solve
+(:func:`constrained_lstsq`), so every model handed to the simulator is physically valid as
+fitted; one that still is not (an inertia or the stiffness <= 0) is not simulated, and the
+document's ``simulations`` says why.
+
 Gain
 ----
 The extended model (all of its parameters from the fit on every run) is simulated on the
@@ -69,6 +94,7 @@ internal states.
 
 from __future__ import annotations
 
+import itertools
 import json
 import logging
 import math
@@ -81,6 +107,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
+from scipy.linalg import lstsq as scipy_lstsq
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
 from scipy.stats import wilcoxon
@@ -98,7 +125,7 @@ from .identify import (
     zoh_weights,
 )
 from .logs import Condition, Run
-from .model import ExtendedStribeck, Parameters, StribeckViscous
+from .model import NOMINAL, UNITS, ExtendedStribeck, Parameters, StribeckViscous
 from .simulate import State, VoltageSchedule, simulate
 
 log = logging.getLogger(__name__)
@@ -405,6 +432,38 @@ _NL_BOUNDS = {"log_omega_sl": (0.01, 100.0), "log_delta_sl": (0.4, 8.0),
               "log_tau_th": (30.0, 1e6)}
 _NL_OF = {"frictional_memory": "log_tau_m", "dwell_stiction": "log_tau_d",
           "thermal_drift": "log_tau_th"}
+#: The Stribeck shape: paper name -> the fitted logarithm; the grid the nominal fit also starts
+#: from (rad/s, -).
+_SHAPE = {"omega_sl": "log_omega_sl", "delta_sl": "log_delta_sl"}
+_SHAPE_GRID = {"log_omega_sl": (0.1, 0.3, 1.0, 3.0), "log_delta_sl": (1.0, 2.0, 4.0)}
+
+#: The paper's parameters that the diagnosis fits (``k_m`` is known and carries the scale).
+PAPER_PARAMETERS: tuple[str, ...] = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u", "J_A",
+                                     "T_sl", "T_cl", "omega_sl", "delta_sl", "b_l")
+#: Coefficients of the upper disc's equation. The lower disc's and the break-away equations
+#: are fitted divided by ``k_theta`` (:class:`Fitter`): every other coefficient is fitted as
+#: its ratio to ``k_theta`` (times ``k_ref``), except ``c_theta``, which acts in both.
+UPPER_COEFFICIENTS: tuple[str, ...] = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u")
+_BOTH_EQUATIONS = ("c_theta",)
+#: Nuisance coefficients of the break-away equations, and their units.
+NUISANCE_UNITS: dict[str, str] = {"T_static+": "N m", "T_static-": "N m", "nu": "N m s/rad",
+                                  "nu_delay": "N m (s/rad)^(2/3)"}
+#: Which coefficient an undetermined direction of the design is removed by, first choice first
+#: (among those that take part in it): the upper disc's asymmetries (symmetric friction is the
+#: default), then the break-away nuisances (0); any other, the one with the largest share.
+_HOLD_FIRST = ("dT_su", "db_u", "T_static-", "T_static+", "nu_delay", "nu")
+#: A direction of the column-scaled weighted design is undetermined when its singular value is
+#: below this fraction of the largest (identical columns give ~1e-16; noise alone never comes
+#: near: the smallest of data in both directions are ~1e-2).
+SINGULAR_THRESHOLD = 1e-6
+#: The Stribeck shape is undetermined when a direction of ``(log omega_sl, log delta_sl)`` has a
+#: standard error above this (95 % interval wider than a factor e^(+-1)), or the fit runs to
+#: the edge of its range: the case of a nil Stribeck drop, where the shape has nothing to
+#: shape.
+SHAPE_SE_MAX = 0.5
+#: Largest ``|a|`` and ``|b|`` of the ripple ``1 + a cos + b sin``: an amplitude below 0.99, so
+#: that the friction stays positive (``stickslip.model.ExtendedStribeck`` needs ``ripple < 1``).
+RIPPLE_BOUND = 0.7
 
 
 def _stribeck(v: FloatArray, omega_sl: float, delta_sl: float) -> FloatArray:
@@ -448,7 +507,8 @@ class _Reference:
 def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: _Reference | None
            ) -> tuple[list[str], dict[str, FloatArray], dict[str, FloatArray]]:
     """Column names and, per block, the design matrix and right-hand side at the nonlinear
-    parameters ``nl`` (logarithms)."""
+    parameters ``nl`` (logarithms), in the paper's parameters (eq. 4 as
+    ``T_cl (1 - S) + T_sl S + b_l |omega|``)."""
     om, de = math.exp(nl["log_omega_sl"]), math.exp(nl["log_delta_sl"])
     ext = set(model.extensions)
     cols: dict[str, dict[str, FloatArray]] = {b: dict(obs.blocks()[b].fixed)
@@ -457,10 +517,15 @@ def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: _Refer
     v_lag = obs.omega_l
     if "frictional_memory" in ext:
         v_lag = obs.lag(obs.omega_l, math.exp(nl["log_tau_m"]))
-    cols["lower"]["dT_l"] = lo.direction * lo.integral(_stribeck(v_lag, om, de))
-    # At break-away the static level is T_cl + dT_l S(v_lag): T_static carries T_sl itself,
-    # so this column is S - 1 (0 without memory: the lag has decayed to 0 during the stick).
-    cols["breakaway"]["dT_l"] = _stribeck(v_lag[obs.breakaway_sample], om, de) - 1.0
+    stribeck = lo.direction * lo.integral(_stribeck(v_lag, om, de))
+    cols["lower"]["T_sl"] = stribeck
+    cols["lower"]["T_cl"] = lo.fixed["T_cl"] - stribeck
+    # At break-away the static level is T_cl + (T_sl - T_cl) S(v_lag): T_static carries T_sl
+    # itself, so these columns are (S - 1) (0 without memory: the lag has decayed during the
+    # stick).
+    at_break = _stribeck(v_lag[obs.breakaway_sample], om, de) - 1.0
+    cols["breakaway"]["T_sl"] = at_break
+    cols["breakaway"]["T_cl"] = -at_break
     if ref is not None and "position_friction" in ext:
         th = obs.theta_l
         for name, f in (("ripple_cos", np.cos), ("ripple_sin", np.sin)):
@@ -501,15 +566,122 @@ def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: _Refer
     return names, A, y
 
 
+#: A linear inequality ``sum(coefficient * parameter) >= bound`` on the paper's parameters.
+Constraint = tuple[dict[str, float], float]
+
+
+def constraints(obs: Observations, model: Model, nl: Mapping[str, float],
+                ref: _Reference | None) -> list[Constraint]:
+    """What makes a fitted model physically valid (what :class:`stickslip.model.Parameters`
+    and :class:`stickslip.model.ExtendedStribeck` check), as linear inequalities on the
+    coefficients of :func:`design`.
+
+    As :mod:`stickslip.identify` does with the upper disc's forward and backward levels:
+    ``T_cu(0+) = T_su + dT_su >= 0`` and ``T_cu(0-) = T_su - dT_su >= 0`` (the static interval
+    contains 0), the same for ``b_u +- db_u``; ``T_sl, T_cl, b_l >= 0``; ``c_theta >= 0``,
+    ``dwell_gain >= 0``; ripple ``|a|, |b| <= RIPPLE_BOUND``; with thermal drift, ``b_l`` and
+    ``T_cl`` non-negative over the range of heat the data saw. Inertias and stiffness are not
+    bounded: a fit that wants them <= 0 has no valid model near it, which the stage reports.
+    """
+    ext = set(model.extensions)
+    out: list[Constraint] = [
+        ({"T_su": 1.0, "dT_su": 1.0}, 0.0), ({"T_su": 1.0, "dT_su": -1.0}, 0.0),
+        ({"b_u": 1.0, "db_u": 1.0}, 0.0), ({"b_u": 1.0, "db_u": -1.0}, 0.0),
+        ({"T_sl": 1.0}, 0.0), ({"T_cl": 1.0}, 0.0), ({"b_l": 1.0}, 0.0)]
+    if "string_damping" in ext:
+        out.append(({"c_theta": 1.0}, 0.0))
+    if "dwell_stiction" in ext:
+        out.append(({"dwell_gain": 1.0}, 0.0))
+    if "position_friction" in ext:
+        out += [({n: sign}, -RIPPLE_BOUND) for n in ("ripple_cos", "ripple_sin")
+                for sign in (1.0, -1.0)]
+    if ref is not None and "thermal_drift" in ext:
+        heat = obs.heat(ref.power, math.exp(nl["log_tau_th"]))
+        for h in (float(np.min(heat)), float(np.max(heat))) if heat.size else ():
+            out += [({"b_l": 1.0, "d_b_l": h}, 0.0), ({"T_cl": 1.0, "d_T_cl": h}, 0.0)]
+    return out
+
+
 # ---------------------------------------------------------------------------------------------
 # Fitting and cross-validation
 # ---------------------------------------------------------------------------------------------
 def lstsq_scaled(A: FloatArray, y: FloatArray) -> FloatArray:
     """Least squares with the columns scaled to unit norm for the solve (torques, angles and
-    heat differ by orders of magnitude)."""
+    heat differ by orders of magnitude), by a complete orthogonal factorisation (LAPACK
+    ``gelsy``; minimum norm where columns are dependent). Not by SVD (``gelsd``): on these
+    right-hand sides (the upper equation's ``k_m u``, thousands of times its residual) its
+    solution wanders by 1e-6 relative when an unrelated column changes, which the finite
+    differences of the shape fit read as a slope."""
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0] = 1.0
-    return np.linalg.lstsq(A / scale, y, rcond=None)[0] / scale
+    if A.shape[0] == 0:
+        return np.zeros(A.shape[1])
+    cond = np.finfo(float).eps * max(A.shape)  # numpy's rank tolerance
+    return scipy_lstsq(A / scale, y, cond=cond, lapack_driver="gelsy", check_finite=False
+                       )[0] / scale
+
+
+#: Relative margin by which an active constraint is kept inside when rounding left the solution
+#: a hair outside (so that no model is outside what :class:`stickslip.model.Parameters`
+#: accepts).
+_CONSTRAINT_MARGIN = 1e-9
+
+
+def constrained_lstsq(A: FloatArray, y: FloatArray, G: FloatArray | None = None,
+                      h: FloatArray | None = None) -> FloatArray:
+    """``min |A x - y|`` subject to ``G x >= h``: the unconstrained solution
+    (:func:`lstsq_scaled`) when it satisfies the constraints, else the exact solution of the
+    inequality-constrained problem (Lawson & Hanson, *Solving Least Squares Problems*, 1974,
+    ch. 23: LSI to least distance to NNLS), with the columns scaled to unit norm (and, should
+    rounding leave an active constraint a hair outside, solved again a relative 1e-9 inside).
+    Columns the rows do not determine (rank-revealing QR) are set to 0. Infeasible
+    constraints (only possible among held values) leave the unconstrained solution, which the
+    stage then reports as not valid."""
+    x = lstsq_scaled(A, y)
+    if G is None or not len(G) or np.all(G @ x >= h):
+        return x
+    from scipy.linalg import qr, solve_triangular
+    from scipy.optimize import nnls
+
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1.0
+    Q, R, piv = qr(A / scale, mode="economic", pivoting=True)
+    d = np.abs(np.diag(R))
+    rank = int(np.sum(d > 1e-10 * d[0])) if d.size and d[0] > 0 else 0
+    if rank == 0:
+        return x
+    cols = piv[:rank]
+    R1, f = R[:rank, :rank], Q[:, :rank].T @ y
+    # z = R1 xs - f: min |z| subject to E z >= g, E = G_s R1^-1, g = h - E f; each row and the
+    # whole problem scaled to order 1 (the NNLS residual's last element is ~1 / (1 + |z|^2)).
+    E = solve_triangular(R1, (G[:, cols] / scale[cols]).T, trans="T").T
+    row = np.linalg.norm(E, axis=1)
+    on = row > 0
+    if np.any(h[~on] > 0):  # a violated constraint on columns the rows do not determine
+        log.warning("constrained least squares: the constraints are infeasible")
+        return x
+    out, margin = x, np.zeros_like(h)
+    for rel in (_CONSTRAINT_MARGIN, 1e3 * _CONSTRAINT_MARGIN):
+        g = (h + margin) - E @ f
+        En, gn = E[on] / row[on, None], g[on] / row[on]
+        c = float(np.max(np.abs(gn))) if gn.size else 0.0
+        if c == 0.0:
+            break
+        M = np.vstack([En.T, gn[None, :] / c])
+        e = np.zeros(rank + 1)
+        e[-1] = 1.0
+        u, _ = nnls(M, e, maxiter=50 * M.shape[1])
+        res = M @ u - e
+        if np.linalg.norm(res) < 1e-10:
+            log.warning("constrained least squares: the constraints are infeasible")
+            return x
+        out = np.zeros(A.shape[1])
+        out[cols] = solve_triangular(R1, f - c * res[:rank] / res[-1]) / scale[cols]
+        if np.all(G @ out >= h):
+            break
+        # rounding left it a hair outside: again, kept inside by a margin of its own size
+        margin = rel * (np.abs(G) @ np.abs(out) + np.abs(h))
+    return out
 
 
 def cluster_covariance(J: FloatArray, r: FloatArray, clusters: npt.NDArray[np.int64]
@@ -531,7 +703,13 @@ def cluster_covariance(J: FloatArray, r: FloatArray, clusters: npt.NDArray[np.in
 
 @dataclass
 class Fit:
-    """A model fitted on some runs: its parameters and residuals on every row."""
+    """A model fitted on some runs: its parameters and residuals on every row.
+
+    ``names``, ``x``: the free coefficients as fitted (those of the lower disc's and the
+    break-away equations as ratios to ``k_theta``, see :class:`Fitter`); ``physical``: every
+    coefficient in its own units, held ones at their held values; ``covariance``: of the
+    physical free coefficients and ``nl``.
+    """
 
     model: Model
     names: list[str]
@@ -539,12 +717,13 @@ class Fit:
     nl: dict[str, float]
     residuals: dict[str, FloatArray]  # per block, weighted, every row (fitted or not)
     cost: float  # weighted sum of squares on the fitted rows
-    covariance: FloatArray | None = None  # of (x, nl), cluster-robust by run
-    nl_names: list[str] = field(default_factory=list)
+    covariance: FloatArray | None = None  # of (physical x, nl), cluster-robust by run
+    nl_names: list[str] = field(default_factory=list)  # the fitted nonlinear parameters
+    physical: dict[str, float] = field(default_factory=dict)
 
     def value(self, name: str) -> float:
-        if name in self.names:
-            return float(self.x[self.names.index(name)])
+        if name in self.physical:
+            return float(self.physical[name])
         if name in self.nl:
             return math.exp(self.nl[name])
         return 0.0
@@ -563,37 +742,267 @@ class Fit:
 
 
 class Fitter:
-    """Weighted variable-projection fits of models to an :class:`Observations`."""
+    """Weighted variable-projection fits of models to an :class:`Observations`.
 
-    def __init__(self, obs: Observations, start: Mapping[str, float]):
+    **Scale.** The lower disc's and the break-away equations have no input: measured in
+    torque, their residual shrinks with the lower disc's whole parameter scale (``k_theta``
+    and ``J_A``, ``T_cl``, ... in proportion), which only the upper equation fixes. Where that
+    one determines ``k_theta`` weakly (friction without a Stribeck drop: no stick-slip, the
+    discs near equilibrium), any freedom in the upper equation (a generic term, string damping)
+    would buy a smaller ``k_theta`` and with it an apparent held-out gain in the lower
+    equations. So those equations are fitted divided by ``k_theta`` (times the constant
+    ``k_ref``, the upper equation's own ``k_theta``, to keep newton metres): a residual in
+    twist, which no choice of scale changes. Their coefficients are fitted as ``p k_ref /
+    k_theta`` and converted back (:meth:`_physical`); ``c_theta``, which acts in both
+    equations, and held coefficients enter the lower ones at ``k_theta = k_ref`` (a model's
+    ``k_theta`` moves off ``k_ref`` only where a term of its own enters the upper equation,
+    string damping or the generic ones, and then by a fraction of a percent).
+
+    **Held parameters.** ``held`` (paper name -> ``{"value", "reason", "source"}``, e.g. from
+    the ``undetermined`` entries of ``params.json``) stay at their values in every fit; so do
+    the directions the design does not determine (:data:`SINGULAR_THRESHOLD`, zero columns)
+    and a Stribeck shape with nothing to shape (:data:`SHAPE_SE_MAX`), which are added to
+    ``held`` with ``source: "design"`` and the reason (:attr:`identifiability`).
+
+    **Validity.** Every linear solve respects :func:`constraints` (:func:`constrained_lstsq`),
+    the nonlinear parameters their ranges.
+    """
+
+    def __init__(self, obs: Observations, start: Mapping[str, float],
+                 held: Mapping[str, Mapping[str, Any]] | None = None):
         self.obs = obs
         self.start = dict(start)
         self.weights = {"upper": 1.0, "lower": 1.0, "breakaway": 1.0}
         self.ref: _Reference | None = None
+        self.held: dict[str, dict[str, Any]] = {n: dict(e) for n, e in (held or {}).items()}
+        self.identifiability: dict[str, Any] = {
+            "singular_value_threshold": SINGULAR_THRESHOLD, "shape_se_max": SHAPE_SE_MAX}
+        self.k_ref = self._upper_k_theta()
+        # A shape with nothing to shape is held before its (then ill-posed) fit.
+        self._hold_shape_if_undetermined(self._shape_check({n: self._default(n)
+                                                             for n in _SHAPE.values()}), False)
         nominal = self.fit(Model())
         # Block weights from the nominal fit's RMS residuals (fixed from here on, so every
-        # model is scored on the same scale), then the reference friction shape.
+        # model is scored on the same scale), then what the weighted design does not
+        # determine, then the reference friction shape.
         for b, r in nominal.residuals.items():
             rms = float(np.sqrt(np.mean(r**2))) if r.size else 1.0
             self.weights[b] = 1.0 / rms if rms > 0 else 1.0
+        self._hold_undetermined_directions(nominal.nl)
         self.nominal = self.fit(Model())
+        if self._hold_shape_if_undetermined(self._shape_check(self.nominal.nl), True):
+            self.nominal = self.fit(Model())
         self.ref = _Reference(obs, self.values(self.nominal))
 
+    # -- held parameters ---------------------------------------------------------------------
+    @property
+    def _held_linear(self) -> dict[str, float]:
+        return {n: float(e["value"]) for n, e in self.held.items() if n not in _SHAPE}
+
+    @property
+    def _held_nl(self) -> dict[str, float]:
+        return {_SHAPE[n]: math.log(float(e["value"])) for n, e in self.held.items()
+                if n in _SHAPE}
+
+    def _held_value(self, name: str) -> float:
+        """The value a coefficient the design does not determine is held at: the identified
+        one (``start``); else 0 for the asymmetries and the break-away nuisances, Table 1 for
+        the rest."""
+        if name in self.start and name in PAPER_PARAMETERS:
+            return float(self.start[name])
+        if name in ("dT_su", "db_u") or name not in PAPER_PARAMETERS:
+            return 0.0
+        return float(getattr(NOMINAL, name))
+
+    def _upper_k_theta(self) -> float:
+        """``k_ref``: ``k_theta`` held, or from the upper equation alone (nominal terms)."""
+        if "k_theta" in self.held:
+            return float(self.held["k_theta"]["value"])
+        names, A, y = design(self.obs, Model(), {n: self._default(n) for n in _SHAPE.values()},
+                             None)
+        fixed = self._held_linear
+        free = [n for n in UPPER_COEFFICIENTS if n not in fixed]
+        Au = A["upper"]
+        yu = y["upper"] - sum((Au[:, names.index(n)] * v for n, v in fixed.items()
+                               if n in names), np.zeros(len(y["upper"])))
+        if Au.shape[0] > len(free):
+            x = lstsq_scaled(Au[:, [names.index(n) for n in free]], yu)
+            k = float(x[free.index("k_theta")])
+            if k > 0:
+                return k
+        return float(self.start.get("k_theta", NOMINAL.k_theta))
+
+    def _hold(self, name: str, reason: str) -> None:
+        value = self._held_value(name) if name not in _SHAPE else float(
+            self.start.get(name, getattr(NOMINAL, name)))
+        self.held[name] = {"value": value, "reason": reason, "source": "design"}
+        log.info("%s: %s held at %.6g (%s)", self.obs.condition, name, value, reason)
+
+    def _hold_undetermined_directions(self, nl: Mapping[str, float]) -> None:
+        """Hold the coefficients whose columns are zero or that make the column-scaled
+        weighted design of the nominal model (nearly) singular (:data:`SINGULAR_THRESHOLD`)."""
+        while True:
+            names, Aw, _, _, _, _, _ = self._system(Model(), nl)
+            if not names or Aw.shape[0] == 0:
+                break
+            norms = np.linalg.norm(Aw, axis=0)
+            zero = [n for n, s in zip(names, norms, strict=True) if not s > 0]
+            for n in zero:
+                self._hold(n, "no equation involves it in these data (e.g. no slip or "
+                              "break-away in that direction)")
+            if zero:
+                continue
+            _, sv, Vt = np.linalg.svd(Aw / norms, full_matrices=False)
+            rel = sv / sv[0]
+            self.identifiability["smallest_singular_values"] = [float(s) for s in rel[-3:]]
+            if rel[-1] >= SINGULAR_THRESHOLD:
+                break
+            v = np.abs(Vt[-1])
+            part = [n for n, c in zip(names, v, strict=True) if c >= 0.3 * v.max()]
+            pick = next((n for n in _HOLD_FIRST if n in part),
+                        names[int(np.argmax(v))])
+            others = ", ".join(n for n in part if n != pick) or "the others"
+            self._hold(pick, f"its column is a combination of those of {others} in these data "
+                             f"(singular value {rel[-1]:.1e} of the column-scaled design, "
+                             f"threshold {SINGULAR_THRESHOLD:g})")
+
+    def _shape_check(self, nl: Mapping[str, float]) -> dict[str, Any]:
+        """Standard errors of the Stribeck shape (logarithms) at ``nl``, cluster-robust, with
+        the linear coefficients refitted; the Stribeck drop with its standard error."""
+        free = [n for n in _SHAPE.values() if n not in self._held_nl]
+        if not free:
+            return {}
+        model = Model()
+        names, Aw, yw, _, _, G, h = self._system(model, nl)
+        rows = self._slip_rows()
+        x = constrained_lstsq(Aw, yw, G, h)
+        r = Aw @ x - yw
+        cols = [Aw]
+        for n in free:
+            nl2 = dict(nl)
+            nl2[n] += 1e-4
+            _, Aw2, yw2, _, _, _, _ = self._system(model, nl2)
+            cols.append(((Aw2 @ x - yw2) - r)[:, None] / 1e-4)
+        J = np.hstack(cols)[rows]
+        cov = cluster_covariance(J, r[rows], self.row_runs()[rows])
+        k = len(names)
+        shape_cov = cov[k:, k:]
+        phys = self._physical(names, x)
+        drop = phys.get("T_sl", 0.0) - phys.get("T_cl", 0.0)
+        grad = np.zeros(len(names))  # d drop / d coefficients (at k_theta = k_ref)
+        for n, sign in (("T_sl", 1.0), ("T_cl", -1.0)):
+            if n in names:
+                grad[names.index(n)] = sign
+        drop_se = float(math.sqrt(max(grad @ cov[:k, :k] @ grad, 0.0)))
+        at_edge = [n for n in free if min(abs(nl[n] - math.log(b)) for b in _NL_BOUNDS[n])
+                   < 1e-3]
+        return {"free": free, "cov": shape_cov, "drop": drop, "drop_se": drop_se,
+                "at_edge": at_edge,
+                "se": {n: float(math.sqrt(max(shape_cov[i, i], 0.0)))
+                       for i, n in enumerate(free)}}
+
+    def _hold_shape_if_undetermined(self, check: Mapping[str, Any], fitted: bool) -> bool:
+        """Hold the Stribeck shape where it is not determined, at the identified values; True
+        if anything was held. Before the shape is fitted (``fitted`` False): the whole shape
+        when the drop is nil (within 2 standard errors), which would leave its fit ill-posed.
+        After: a direction with a standard error above :data:`SHAPE_SE_MAX`, or at the edge
+        of its range."""
+        if not check:
+            return False
+        name_of = {v: k for k, v in _SHAPE.items()}
+        drop, drop_se = check["drop"], check["drop_se"]
+        self.identifiability["stribeck_drop"] = float(drop)
+        self.identifiability["stribeck_drop_standard_error"] = drop_se
+        free = check["free"]
+        why: dict[str, str] = {}
+        if not fitted:
+            if abs(drop) < 2.0 * drop_se:
+                why = {n: f"nil within 2 standard errors ({drop_se:.2g} N m)" for n in free}
+        else:
+            self.identifiability["shape_standard_error"] = {
+                f"log {name_of[n]}": s for n, s in check["se"].items()}
+            w, V = np.linalg.eigh(np.asarray(check["cov"]))
+            se = np.sqrt(np.maximum(w, 0.0))  # ascending
+            why = {n: "the fit ran to the edge of its range" for n in check["at_edge"]}
+            if not why and se[-1] > SHAPE_SE_MAX:
+                if se[0] > SHAPE_SE_MAX:  # no direction determined: the whole shape
+                    pick = free
+                else:  # one direction: the parameter that dominates it
+                    pick = [free[int(np.argmax(np.abs(V[:, -1])))]]
+                why = {n: f"standard error of its logarithm {check['se'][n]:.2g} > "
+                          f"{SHAPE_SE_MAX:g}" for n in pick}
+        for n, text in why.items():
+            self._hold(name_of[n], f"Stribeck drop T_sl - T_cl = {drop:.3g} N m: the shape is "
+                                   f"not determined by these data ({text})")
+        return bool(why)
+
+    # -- fitting -------------------------------------------------------------------------------
     def values(self, fit: Fit) -> dict[str, float]:
-        """The model's parameters in the paper's names (``T_sl = T_cl + dT_l``)."""
-        v = {n: fit.value(n) for n in fit.names}
-        v["T_sl"] = v["T_cl"] + v["dT_l"]
+        """The model's parameters in the paper's names (``dT_l = T_sl - T_cl``), held ones at
+        their held values."""
+        v = {n: fit.value(n) for n in fit.physical}
         v["omega_sl"] = math.exp(fit.nl["log_omega_sl"])
         v["delta_sl"] = math.exp(fit.nl["log_delta_sl"])
+        for n, e in self.held.items():
+            if n in v:
+                v[n] = float(e["value"])
+        v["dT_l"] = v["T_sl"] - v["T_cl"]
         return v
 
+    def _physical(self, names: Sequence[str], x: FloatArray) -> dict[str, float]:
+        """Every coefficient in its own units (:class:`Fitter`: lower-equation coefficients
+        were fitted as ``p k_ref / k_theta``), held ones at their values."""
+        v = dict(zip(names, map(float, x), strict=True))
+        k = v.get("k_theta", self._held_linear.get("k_theta", self.k_ref))
+        f = k / self.k_ref
+        out = {n: val if _in_upper(n) else val * f for n, val in v.items()}
+        out.update(self._held_linear)
+        return out
+
+    def _physical_jacobian(self, names: Sequence[str], x: FloatArray) -> FloatArray:
+        """d physical / d fitted, for the free coefficients."""
+        n = len(names)
+        T = np.eye(n)
+        k = float(x[names.index("k_theta")]) if "k_theta" in names else self._held_linear.get(
+            "k_theta", self.k_ref)
+        for j, name in enumerate(names):
+            if not _in_upper(name):
+                T[j, j] = k / self.k_ref
+                if "k_theta" in names:
+                    T[j, names.index("k_theta")] = x[j] / self.k_ref
+        return T
+
     def _system(self, model: Model, nl: Mapping[str, float]):
+        """The weighted system of the free coefficients: lower and break-away equations divided
+        by ``k_theta`` (times ``k_ref``), held coefficients on the right-hand side, and the
+        constraints ``G x >= h``."""
         names, A, y = design(self.obs, model, nl, self.ref)
+        held = {n: v for n, v in self._held_linear.items() if n in names}
+        k = names.index("k_theta")
+        A = {b: a.copy() for b, a in A.items()}
+        y = {b: np.asarray(v, float).copy() for b, v in y.items()}
+        for b in ("lower", "breakaway"):
+            y[b] -= A[b][:, k] * self.k_ref
+            A[b][:, k] = 0.0
+        for n, v in held.items():
+            j = names.index(n)
+            for b in A:
+                y[b] -= A[b][:, j] * v
+        free = [n for n in names if n not in held]
+        idx = [names.index(n) for n in free]
         blocks = list(A)
-        Aw = np.vstack([A[b] * self.weights[b] for b in blocks])
+        Aw = np.vstack([A[b][:, idx] * self.weights[b] for b in blocks])
         yw = np.concatenate([y[b] * self.weights[b] for b in blocks])
         sizes = [A[b].shape[0] for b in blocks]
-        return names, Aw, yw, blocks, sizes
+        rows, rhs = [], []
+        for coef, bound in constraints(self.obs, model, nl, self.ref):
+            row = np.array([coef.get(n, 0.0) for n in free])
+            if not np.any(row):
+                continue
+            rows.append(row)
+            rhs.append(bound - sum(c * held[n] for n, c in coef.items() if n in held))
+        G = np.array(rows).reshape(len(rows), len(free))
+        return free, Aw, yw, blocks, sizes, G, np.array(rhs)
 
     def row_units(self) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
         """Each row's test unit (index) and each unit's run."""
@@ -604,58 +1013,88 @@ class Fitter:
     def row_runs(self) -> npt.NDArray[np.int64]:
         return np.concatenate([blk.run for blk in self.obs.blocks().values()])
 
+    def _slip_rows(self, model: Model | None = None,
+                   keep: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.bool_]:
+        """The rows the nonlinear parameters are fitted to: the lower disc's slip equations,
+        where the physics is clean. The upper equation does not depend on them (its residual
+        would only dilute the fit's convergence test); the break-aways (read late by the
+        encoder, see observations()) would pull them, and enter only for the dwell time
+        constant, which lives there alone."""
+        rows = np.ones(self.row_runs().size, bool) if keep is None else keep.copy()
+        n_up, n_bk = self.obs.upper.size, self.obs.breakaway.size
+        rows[:n_up] = False
+        if model is None or "dwell_stiction" not in model.extensions:
+            rows[rows.size - n_bk:] = False
+        return rows
+
     def fit(self, model: Model, runs: npt.NDArray[np.bool_] | None = None,
             nl0: Mapping[str, float] | None = None, covariance: bool = False) -> Fit:
         """Fit ``model`` on the rows of ``runs`` (a mask over runs; default all)."""
         rr = self.row_runs()
         keep = np.ones(rr.size, bool) if runs is None else runs[rr]
-        nl_names = model.nonlinear
+        fixed_nl = {n: v for n, v in self._held_nl.items() if n in model.nonlinear}
+        nl_names = [n for n in model.nonlinear if n not in fixed_nl]
 
         def solve(z):
-            nl = dict(zip(nl_names, z, strict=True))
-            names, Aw, yw, blocks, sizes = self._system(model, nl)
-            x = lstsq_scaled(Aw[keep], yw[keep])
+            nl = {**fixed_nl, **dict(zip(nl_names, z, strict=True))}
+            names, Aw, yw, blocks, sizes, G, h = self._system(model, nl)
+            x = constrained_lstsq(Aw[keep], yw[keep], G, h)
             return names, x, Aw @ x - yw, blocks, sizes
 
-        # The time constants and the Stribeck shape are fitted to the slip equations, where the
-        # physics is clean; the break-aways (read late by the encoder, see observations()) would
-        # pull them, and enter only for the dwell time constant, which lives there alone.
-        shape_rows = keep.copy()
-        if "dwell_stiction" not in model.extensions:
-            n_bk = self.obs.breakaway.size
-            shape_rows[shape_rows.size - n_bk:] = False
-        if nl0 is None:
-            z = self._start(model, solve, shape_rows)
-        else:
-            z = np.array([nl0.get(n, self._default(n)) for n in nl_names])
-        lo = np.log([_NL_BOUNDS[n][0] for n in nl_names])
-        hi = np.log([_NL_BOUNDS[n][1] for n in nl_names])
-        z = np.clip(z, lo + 1e-9, hi - 1e-9)
-        opt = least_squares(lambda zz: solve(zz)[2][shape_rows], z, bounds=(lo, hi),
-                            method="trf",
-                            x_scale=1.0, diff_step=1e-4, max_nfev=400 if nl0 is None else 25)
-        names, x, r, blocks, sizes = solve(opt.x)
-        nl = dict(zip(nl_names, map(float, opt.x), strict=True))
+        shape_rows = self._slip_rows(model, keep)
+        z = np.zeros(0)
+        if nl_names:
+            if nl0 is None:
+                z = self._start(model, nl_names, solve, shape_rows)
+            else:
+                z = np.array([nl0.get(n, self._default(n)) for n in nl_names])
+            lo = np.log([_NL_BOUNDS[n][0] for n in nl_names])
+            hi = np.log([_NL_BOUNDS[n][1] for n in nl_names])
+            z = np.clip(z, lo + 1e-9, hi - 1e-9)
+            z = least_squares(lambda zz: solve(zz)[2][shape_rows], z, bounds=(lo, hi),
+                              method="trf", x_scale=1.0, diff_step=1e-4,
+                              max_nfev=400 if nl0 is None else 25).x
+        names, x, r, blocks, sizes = solve(z)
+        nl = {**fixed_nl, **dict(zip(nl_names, map(float, z), strict=True))}
         res, k = {}, 0
         for b, n in zip(blocks, sizes, strict=True):
             res[b] = r[k:k + n]
             k += n
-        fit = Fit(model, names, x, nl, res, float(np.sum(r[keep] ** 2)), nl_names=nl_names)
+        fit = Fit(model, names, x, nl, res, float(np.sum(r[keep] ** 2)), nl_names=nl_names,
+                  physical=self._physical(names, x))
         if covariance:
             fit.covariance = self._covariance(model, fit, keep)
         return fit
 
     def _default(self, name: str) -> float:
-        if name == "log_omega_sl":
-            return math.log(self.start["omega_sl"])
-        if name == "log_delta_sl":
-            return math.log(self.start["delta_sl"])
+        """Start of a nonlinear parameter: held value; the shape as identified; a time
+        constant in the middle of its grid."""
+        if name in self._held_nl:
+            return self._held_nl[name]
+        if name in _SHAPE.values():
+            return math.log(self.start[name.removeprefix("log_")])
         return math.log(_NL_START[name][len(_NL_START[name]) // 2])
 
-    def _start(self, model: Model, solve, keep) -> FloatArray:
-        """Start from the given shape; each extra time constant from the best of a few."""
-        z = np.array([self._default(n) for n in model.nonlinear])
-        for k, n in enumerate(model.nonlinear):
+    def _start(self, model: Model, nl_names: Sequence[str], solve, keep) -> FloatArray:
+        """Start of a fit: the nominal model's shape from the best of the identified one and a
+        small grid (so that a poor identification, or a rising friction curve, does not leave
+        the fit in a local minimum); every other model's from the nominal fit; each extra time
+        constant from the best of a few."""
+        z = np.array([self._default(n) for n in nl_names])
+        shape = [k for k, n in enumerate(nl_names) if n in _SHAPE.values()]
+        nominal = getattr(self, "nominal", None)
+        if model.extensions and nominal is not None:
+            for k in shape:
+                z[k] = nominal.nl[nl_names[k]]
+        elif shape:
+            trials = [z]
+            for point in itertools.product(*(_SHAPE_GRID[nl_names[k]] for k in shape)):
+                zz = z.copy()
+                zz[shape] = np.log(point)
+                trials.append(zz)
+            costs = [float(np.sum(solve(zz)[2][keep] ** 2)) for zz in trials]
+            z = trials[int(np.argmin(costs))]
+        for k, n in enumerate(nl_names):
             if _NL_START[n] is None:
                 continue
             best = math.inf
@@ -669,17 +1108,20 @@ class Fitter:
         return z
 
     def _covariance(self, model: Model, fit: Fit, keep) -> FloatArray:
-        """Cluster-robust (by run) sandwich covariance of ``(x, nl)``: residuals within a run
-        are correlated, runs nearly independent."""
-        names, Aw, yw, _, _ = self._system(model, fit.nl)
+        """Cluster-robust (by run) sandwich covariance of the physical ``(x, nl)``: residuals
+        within a run are correlated, runs nearly independent."""
+        names, Aw, yw, _, _, _, _ = self._system(model, fit.nl)
         cols = [Aw]
         for n in fit.nl_names:
             nl = dict(fit.nl)
             nl[n] += 1e-4
-            _, Aw2, yw2, _, _ = self._system(model, nl)
+            _, Aw2, yw2, _, _, _, _ = self._system(model, nl)
             cols.append(((Aw2 @ fit.x - yw2) - (Aw @ fit.x - yw))[:, None] / 1e-4)
-        return cluster_covariance(np.hstack(cols)[keep], (Aw @ fit.x - yw)[keep],
-                                  self.row_runs()[keep])
+        cov = cluster_covariance(np.hstack(cols)[keep], (Aw @ fit.x - yw)[keep],
+                                 self.row_runs()[keep])
+        T = np.eye(cov.shape[0])
+        T[:len(names), :len(names)] = self._physical_jacobian(names, fit.x)
+        return T @ cov @ T.T
 
     def cross_validate(self, model: Model, folds: int, nl: Mapping[str, float]) -> FloatArray:
         """Held-out weighted sums of squares, per test unit (rows: stretches of ``unit_s`` of a
@@ -688,7 +1130,7 @@ class Fitter:
         at ``nl`` (from all runs): two or three numbers fitted on thousands of equations leak
         next to nothing into the held-out rows, and refitting them per fold would multiply the
         cost."""
-        _, Aw, yw, blocks, sizes = self._system(model, nl)
+        _, Aw, yw, blocks, sizes, G, h = self._system(model, nl)
         rr = self.row_runs()
         units, unit_run = self.row_units()
         block_of = np.repeat(np.arange(len(blocks)), sizes)
@@ -697,10 +1139,15 @@ class Fitter:
         out = np.zeros((unit_run.size, len(blocks)))
         for f in range(min(folds, n)):
             train = (fold_of != f)[rr]
-            r2 = (Aw @ lstsq_scaled(Aw[train], yw[train]) - yw) ** 2
+            r2 = (Aw @ constrained_lstsq(Aw[train], yw[train], G, h) - yw) ** 2
             held = ~train
             np.add.at(out, (units[held], block_of[held]), r2[held])
         return out
+
+
+def _in_upper(name: str) -> bool:
+    """Whether a coefficient is fitted in its own units (:class:`Fitter`)."""
+    return name in UPPER_COEFFICIENTS or name in _BOTH_EQUATIONS or name.startswith("g_upper")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -756,13 +1203,11 @@ def _signature(candidate: str, fitter: Fitter, base: Model, fit: Fit) -> tuple[b
 
 def _c_in_block(fitter: Fitter, fit: Fit, block: str) -> tuple[float, float]:
     """``c_theta`` and its standard error from one equation alone (the other's c column off)."""
-    names, A, y = design(fitter.obs, fit.model, fit.nl, fitter.ref)
+    names, Aw, yw, blocks, sizes, _, _ = fitter._system(fit.model, fit.nl)
     k = names.index("c_theta")
-    other = "lower" if block == "upper" else "upper"
-    A[other] = A[other].copy()
-    A[other][:, k] = 0.0
-    Aw = np.vstack([A[b] * fitter.weights[b] for b in A])
-    yw = np.concatenate([y[b] * fitter.weights[b] for b in A])
+    other = blocks.index("lower" if block == "upper" else "upper")
+    first = int(sum(sizes[:other]))
+    Aw[first:first + sizes[other], k] = 0.0
     x = lstsq_scaled(Aw, yw)
     cov = cluster_covariance(Aw, Aw @ x - yw, fitter.row_runs())
     return float(x[k]), float(math.sqrt(max(cov[k, k], 0.0)))
@@ -824,14 +1269,54 @@ class Diagnosis:
         return [v for v in self.verdict if v in CANDIDATES]
 
 
+def held_entries(held: Mapping[str, float | Mapping[str, Any]] | None,
+                 source: str = "caller") -> dict[str, dict[str, Any]]:
+    """Parameters to hold, normalised to ``name -> {"value", "reason", "source"}``: each given
+    as a number or as a ``params.json`` entry (``value``, ``reason``, ``held_at``)."""
+    out: dict[str, dict[str, Any]] = {}
+    for name, entry in (held or {}).items():
+        if name not in PAPER_PARAMETERS:
+            raise ValueError(f"held parameter {name!r}: the diagnosis fits only "
+                             f"{', '.join(PAPER_PARAMETERS)}")
+        if isinstance(entry, Mapping):
+            value, reason = entry.get("value"), entry.get("reason") or "undetermined"
+            if entry.get("held_at"):
+                reason = f"{reason} (held at {entry['held_at']})"
+            src = entry.get("source", source)
+        else:
+            value, reason, src = entry, "held by the caller", source
+        try:
+            value = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise ValueError(f"held parameter {name!r}: value {value!r} is not a number"
+                             ) from None
+        if not math.isfinite(value) or (name in _SHAPE and value <= 0):
+            raise ValueError(f"held parameter {name!r}: value {value!r} is not valid")
+        out[name] = {"value": value, "reason": str(reason), "source": src}
+    return out
+
+
+def undetermined_parameters(params_file: str | Path) -> dict[str, dict[str, Any]]:
+    """The entries of a ``params.json`` with ``"status": "undetermined"`` (parameters the
+    identification found the data do not determine), as :func:`held_entries`."""
+    data = json.loads(Path(params_file).read_text())
+    body = data.get("parameters", data) if isinstance(data, dict) else {}
+    return held_entries({n: e for n, e in body.items() if isinstance(e, Mapping)
+                         and e.get("status") == "undetermined" and n in PAPER_PARAMETERS},
+                        source="params.json")
+
+
 def diagnose(obs: Observations, start: Mapping[str, float],
-             settings: DiscrepancySettings | None = None) -> Diagnosis:
+             settings: DiscrepancySettings | None = None, *,
+             held: Mapping[str, float | Mapping[str, Any]] | None = None) -> Diagnosis:
     """Forward selection of causes by held-out gain (module docstring).
 
-    ``start``: the identified parameters (``omega_sl``, ``delta_sl`` start the shape fit).
+    ``start``: the identified parameters (``omega_sl``, ``delta_sl`` start the shape fit; the
+    others are the values of what the design does not determine); ``held``: parameters kept at
+    their values in every fit (:func:`held_entries`).
     """
     settings = settings or DiscrepancySettings()
-    fitter = Fitter(obs, start)
+    fitter = Fitter(obs, start, held_entries(held))
     base = Model()
     base_fit = fitter.nominal
     base_held = fitter.cross_validate(base, settings.folds, base_fit.nl)
@@ -914,7 +1399,7 @@ class SimulationModel:
         if not self.thermal:
             return self.lower
         th = self.thermal
-        return replace(self.lower, b_l=max(self.lower.b_l + th["d_b_l"] * heat, 1e-6),
+        return replace(self.lower, b_l=self.lower.b_l + th["d_b_l"] * heat,
                        T_cl=self.lower.T_cl + th["d_T_cl"] * heat,
                        omega_sl=self.lower.omega_sl * math.exp(th["d_log_omega_sl"] * heat))
 
@@ -929,27 +1414,34 @@ class SimulationModel:
 def simulation_model(fitter: Fitter, fit: Fit, base: Parameters,
                      steady_runs: Sequence[str] = ()) -> SimulationModel:
     """The fit as a parameter set (mechanics and friction from the fit; ``k_m`` from ``base``)
-    and a lower-disc law with the extensions (:class:`stickslip.model.ExtendedStribeck`)."""
+    and a lower-disc law with the extensions (:class:`stickslip.model.ExtendedStribeck`).
+
+    The fits respect :func:`constraints`, so the model is valid as fitted (nothing is clipped
+    here); a fit with no valid model near it (an inertia or the stiffness <= 0, or held values
+    that contradict each other) raises ``ValueError`` saying which check fails."""
     v = fitter.values(fit)
     ext = set(fit.model.extensions)
-    params = base.replace(
-        J_u=v["J_u"], k_theta=v["k_theta"], T_su=v["T_su"], dT_su=v["dT_su"], b_u=v["b_u"],
-        db_u=v["db_u"], J_A=v["J_A"], T_sl=max(v["T_sl"], v["T_cl"] + 1e-6), T_cl=v["T_cl"],
-        omega_sl=v["omega_sl"], delta_sl=v["delta_sl"], b_l=max(v["b_l"], 1e-6),
-        c_theta=max(v.get("c_theta", 0.0), 0.0) if "string_damping" in ext else 0.0,
-        name=f"{base.name} + {fit.model.name}")
-    law = params.lower_friction
-    kw: dict[str, float] = {}
     p = extension_parameters(fit)
-    if "position_friction" in ext:
-        kw.update(ripple=min(p["position_friction"]["ripple"], 0.9),
-                  ripple_phase=p["position_friction"]["ripple_phase"])
-    if "frictional_memory" in ext:
-        kw["memory_tau"] = p["frictional_memory"]["memory_tau"]
-    if "dwell_stiction" in ext:
-        kw.update(dwell_gain=max(p["dwell_stiction"]["dwell_gain"], 0.0),
-                  dwell_tau=p["dwell_stiction"]["dwell_tau"])
-    lower = ExtendedStribeck.from_law(law, **kw) if kw else law
+    try:
+        params = base.replace(
+            J_u=v["J_u"], k_theta=v["k_theta"], T_su=v["T_su"], dT_su=v["dT_su"],
+            b_u=v["b_u"], db_u=v["db_u"], J_A=v["J_A"], T_sl=v["T_sl"], T_cl=v["T_cl"],
+            omega_sl=v["omega_sl"], delta_sl=v["delta_sl"], b_l=v["b_l"],
+            c_theta=v.get("c_theta", 0.0) if "string_damping" in ext else 0.0,
+            name=f"{base.name} + {fit.model.name}")
+        law = params.lower_friction
+        kw: dict[str, float] = {}
+        if "position_friction" in ext:
+            kw.update(ripple=p["position_friction"]["ripple"],
+                      ripple_phase=p["position_friction"]["ripple_phase"])
+        if "frictional_memory" in ext:
+            kw["memory_tau"] = p["frictional_memory"]["memory_tau"]
+        if "dwell_stiction" in ext:
+            kw.update(dwell_gain=p["dwell_stiction"]["dwell_gain"],
+                      dwell_tau=p["dwell_stiction"]["dwell_tau"])
+        lower = ExtendedStribeck.from_law(law, **kw) if kw else law
+    except ValueError as err:
+        raise ValueError(f"the {fit.model.name} fit is not a valid model: {err}") from None
     if "thermal_drift" not in ext or fitter.ref is None:
         return SimulationModel(params, lower)
     obs = fitter.obs
@@ -958,7 +1450,25 @@ def simulation_model(fitter: Fitter, fit: Fit, base: Parameters,
     heat_of_run = {ids[k]: float(np.mean(heat[obs.run_of_sample == k]))
                    for k in range(obs.n_runs) if not steady_runs or ids[k] in steady_runs}
     thermal = {n: p["thermal_drift"][n] for n in ("d_b_l", "d_T_cl", "d_log_omega_sl")}
-    return SimulationModel(params, lower, thermal, heat_of_run)
+    model = SimulationModel(params, lower, thermal, heat_of_run)
+    for run, h in [*heat_of_run.items(), ("steady mean", None)]:
+        law = model.steady_law() if h is None else model.law_at(h)
+        try:  # the checks of a parameter set, on the friction of that oil state
+            params.replace(T_sl=law.T_sl, T_cl=law.T_cl, omega_sl=law.omega_sl, b_l=law.b_l)
+        except ValueError as err:
+            raise ValueError(f"the {fit.model.name} fit is not a valid model at the heat of "
+                             f"run {run}: {err}") from None
+    return model
+
+
+def _valid_model(fitter: Fitter, fit: Fit, base: Parameters, steady_runs: Sequence[str]
+                 ) -> tuple[SimulationModel | None, str | None]:
+    """:func:`simulation_model`, or None and the reason it is not valid (logged)."""
+    try:
+        return simulation_model(fitter, fit, base, steady_runs), None
+    except ValueError as err:
+        log.warning("%s: not simulated: %s", fitter.obs.condition, err)
+        return None, str(err)
 
 
 def simulate_runs(model: SimulationModel, condition: Condition) -> Condition:
@@ -1109,16 +1619,31 @@ class ConditionDiscrepancy:
     simulated: dict[str, _experiment.ConditionExperiment]  # "before", "after"
 
 
-def _fitted(fitter: Fitter, fit: Fit) -> dict[str, dict[str, float]]:
+def _fitted(fitter: Fitter, fit: Fit) -> dict[str, dict[str, Any]]:
+    """The paper's parameters of a fit: value, standard error, ``fitted`` or ``held``."""
     v = fitter.values(fit)
-    return {n: {"value": float(v[n]),
-                "standard_error": fit.standard_error(n) if n in fit.names else None}
-            for n in ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u", "J_A", "T_sl", "T_cl",
-                      "omega_sl", "delta_sl", "b_l")}
+    out: dict[str, dict[str, Any]] = {}
+    for n in PAPER_PARAMETERS:
+        if n in fitter.held:
+            out[n] = {"value": float(v[n]), "standard_error": None, "status": "held"}
+            continue
+        se = fit.standard_error(_SHAPE.get(n, n)) if (n in fit.names or _SHAPE.get(n)
+                                                      in fit.nl_names) else None
+        out[n] = {"value": float(v[n]), "standard_error": se, "status": "fitted"}
+    return out
+
+
+def _held_document(fitter: Fitter) -> dict[str, dict[str, Any]]:
+    """What every fit of the stage held, with units, source and reason."""
+    return {n: {"value": float(e["value"]), "unit": UNITS.get(n, NUISANCE_UNITS.get(n, "")),
+                "source": e["source"], "reason": e["reason"]}
+            for n, e in fitter.held.items()}
 
 
 def _percent(x: float | None) -> str:
-    return "n/a" if x is None else f"{100 * x:.0f} %"
+    if x is None:
+        return "n/a"
+    return f"{100 * x:.1f} %" if abs(x) < 0.1 else f"{100 * x:.0f} %"
 
 
 def _sentence(verdict: list[str], d: Diagnosis, ext: Mapping[str, Mapping[str, float]],
@@ -1129,8 +1654,18 @@ def _sentence(verdict: list[str], d: Diagnosis, ext: Mapping[str, Mapping[str, f
                    key=lambda t: t.gain, default=None)
         tail = (f" (largest: {best.candidate}, held-out gain {_percent(best.gain)}, p = "
                 f"{best.p_value:.2g})" if best else "")
-        return ("The nominal model is adequate: no candidate cause gives a significant "
+        text = ("The nominal model is adequate: no candidate cause gives a significant "
                 f"held-out gain{tail}, and no structure remains in the residuals.")
+        st = d.settings
+        for t in first.values():  # real but too small to matter: say so, do not name it
+            if t.candidate != "generic" and t.p_value < st.alpha and t.signature \
+                    and t.gain <= st.min_gain:
+                note = f" ({t.signature_note})" if t.signature_note else ""
+                text += (f" The {t.candidate} term is detectable at p < {st.alpha:g}{note}, "
+                         f"but its gain of {_percent(t.gain)} is below the "
+                         f"{_percent(st.min_gain)} that counts: too small to matter in these "
+                         "data.")
+        return text
     if verdict == [UNEXPLAINED]:
         g = next(t for t in d.tests if t.candidate == "generic")
         return ("The model misses something that none of the candidate causes explains: "
@@ -1165,13 +1700,20 @@ def _sentence(verdict: list[str], d: Diagnosis, ext: Mapping[str, Mapping[str, f
 
 def analyse(condition: Condition, identified: Parameters, experiment_table: pd.DataFrame,
             experiment_summary: Mapping[str, Any], E_identified: float | None = None,
-            settings: DiscrepancySettings | None = None) -> ConditionDiscrepancy:
+            settings: DiscrepancySettings | None = None, *,
+            held: Mapping[str, float | Mapping[str, Any]] | None = None
+            ) -> ConditionDiscrepancy:
     """Diagnose one condition against its identified model and measure the extension's gain
-    (module docstring)."""
+    (module docstring).
+
+    ``held``: parameters every fit keeps at their values (paper name -> value, or a
+    ``params.json`` entry; :func:`undetermined_parameters` reads those a ``params.json``
+    marks ``undetermined``). A model that is not valid is not simulated: the document's
+    ``simulations`` says which and why."""
     settings = settings or DiscrepancySettings()
     obs = observations(condition, identified.k_m, settings)
-    d = diagnose(obs, {"omega_sl": identified.omega_sl, "delta_sl": identified.delta_sl},
-                 settings)
+    start = {k: float(v) for k, v in identified.to_dict().items() if k != "name"}
+    d = diagnose(obs, start, settings, held=held)
     fitter = d.fitter
     ext = extension_parameters(d.extended)
     steady = [r.run for r in condition.steady_state_runs]
@@ -1183,6 +1725,8 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
         "tests": [t.to_dict(settings.alpha, settings.min_gain) for t in d.tests],
         "extension": ext,
         "extension_units": {n: EXTENSION_UNITS[n] for n in ext},
+        "held": _held_document(fitter),
+        "identifiability": dict(fitter.identifiability),
         "nominal_refit": _fitted(fitter, d.nominal),
         "extended_fit": _fitted(fitter, d.extended),
         "equations": {b: int(getattr(obs, b).size) for b in BLOCKS},
@@ -1197,14 +1741,23 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
     before = after = None
     extended_table = None
     simulated: dict[str, _experiment.ConditionExperiment] = {}
-    if settings.simulate and steady:
+    runs: dict[str, dict[str, Any]] = {}
+    if not settings.simulate or not steady:
+        why = "simulate is off" if not settings.simulate else "no steady-state runs"
+        runs = {k: {"simulated": False, "reason": why} for k in ("before", "after")}
+    else:
         sim_before = simulated_experiment(SimulationModel(identified, identified.lower_friction),
                                           condition)
         before = diagram_errors(sim_before.table, sim_before.summary, experiment_table,
                                 experiment_summary, E_identified)
         simulated["before"] = sim_before
-        if d.causes:
-            extended = simulation_model(fitter, d.extended, identified, steady)
+        runs["before"] = {"simulated": True, "model": "identified (params.json)"}
+        extended, why = (_valid_model(fitter, d.extended, identified, steady) if d.causes
+                         else (None, "no cause named: the nominal model stands"))
+        runs["after"] = {"simulated": extended is not None, "model": d.extended.model.name}
+        if extended is None:
+            runs["after"]["reason"] = why
+        else:
             u_top = float(max(experiment_table["u_c"].max(), 1.0)) + settings.sweep_step
             sim_after = simulated_experiment(extended, condition)
             extended_table, meta = sweep_diagram(extended, u_top, settings.sweep_step)
@@ -1213,13 +1766,21 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
             simulated["after"] = sim_after
             doc["extended_diagram"] = meta
         doc["held_out_prediction"] = _held_out_prediction(
-            fitter, d, condition, identified, experiment_table, experiment_summary)
+            fitter, d, condition, identified, experiment_table, experiment_summary, runs)
+    doc["simulations"] = runs
     doc["residuals_by_run"] = _residuals_by_run(d, condition)
     doc["diagram_errors"] = {"before": before, "after": after,
                              "before_model": "identified (params.json)",
                              "after_model": ("extended: " + d.extended.model.name)
-                             if d.causes else None}
+                             if after is not None else None}
     doc["summary"] = _sentence(d.verdict, d, ext, before, after)
+    skipped = runs.get("after", {})
+    if d.causes and settings.simulate and steady and not skipped.get("simulated"):
+        doc["summary"] += f" The extended model was not simulated: {skipped.get('reason')}."
+    design_held = sorted(n for n, e in fitter.held.items() if n in PAPER_PARAMETERS)
+    if design_held:
+        doc["summary"] += (" Held at their identified values, as these data do not determine "
+                           "them: " + ", ".join(design_held) + ".")
     return ConditionDiscrepancy(doc, d, extended_table, simulated)
 
 
@@ -1245,9 +1806,12 @@ def _residuals_by_run(d: Diagnosis, condition: Condition) -> list[dict[str, Any]
 
 def _held_out_prediction(fitter: Fitter, d: Diagnosis, condition: Condition,
                          identified: Parameters, table: pd.DataFrame,
-                         summary: Mapping[str, Any]) -> dict[str, Any] | None:
+                         summary: Mapping[str, Any],
+                         runs: dict[str, dict[str, Any]] | None = None
+                         ) -> dict[str, Any] | None:
     """Both models fitted on the identification runs only, predicting the steady-state runs
-    (free-run amplitude, period and regime) through the experiment's analysis."""
+    (free-run amplitude, period and regime) through the experiment's analysis. A fit that is
+    not a valid model is skipped, with the reason in ``runs`` (``held_out_<model>``)."""
     ident = np.array([p == "identification" for p in fitter.obs.purposes])
     if ident.sum() < 2 or (~ident).sum() < 1:
         return None
@@ -1258,7 +1822,14 @@ def _held_out_prediction(fitter: Fitter, d: Diagnosis, condition: Condition,
         if key == "extended" and not d.causes:
             break
         fit = fitter.fit(model, ident, nl0=d.extended.nl if key == "extended" else d.nominal.nl)
-        sim = simulated_experiment(simulation_model(fitter, fit, identified, steady), condition)
+        sim_model, why = _valid_model(fitter, fit, identified, steady)
+        if runs is not None:
+            runs[f"held_out_{key}"] = {"simulated": sim_model is not None, "model": model.name}
+            if why:
+                runs[f"held_out_{key}"]["reason"] = why
+        if sim_model is None:
+            continue
+        sim = simulated_experiment(sim_model, condition)
         out[key] = diagram_errors(sim.table, sim.summary, table, summary)
     return out
 
@@ -1439,17 +2010,23 @@ def run_condition(folder: str, loader: Mapping[str, Any], params_file: str, expe
                   experiment_summary: Mapping[str, Any], identified_table: pd.DataFrame,
                   identified_points: Mapping[str, Any], settings: Mapping[str, Any] | None,
                   document: str, extended_table: str, evidence_png: str, diagram_png: str,
-                  timeseries_png: str) -> ConditionDiscrepancy:
-    """What the ``diagnose_discrepancy`` rule runs: load, :func:`analyse`, write, draw."""
+                  timeseries_png: str, *,
+                  held: Mapping[str, float | Mapping[str, Any]] | None = None
+                  ) -> ConditionDiscrepancy:
+    """What the ``diagnose_discrepancy`` rule runs: load, :func:`analyse`, write, draw.
+
+    Held in every fit: the parameters ``params_file`` marks ``"status": "undetermined"``
+    (:func:`undetermined_parameters`), and ``held`` (which overrides them)."""
     from .logs import load_condition
     from .plotting import save_figure
 
     condition = load_condition(folder, loader)
     identified = Parameters.load(params_file)
+    keep = {**undetermined_parameters(params_file), **held_entries(held)}
     table = _experiment.read_table(experiment_csv)
     E = identified_points.get("E", {}).get("u_c")
     result = analyse(condition, identified, table, experiment_summary, E,
-                     DiscrepancySettings.from_mapping(settings))
+                     DiscrepancySettings.from_mapping(settings), held=keep)
     write_outputs(result, document, extended_table)
     save_figure(plot_evidence(result), evidence_png)
     save_figure(plot_before_after(result, identified_table, identified_points, table),
@@ -1529,6 +2106,14 @@ def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str,
                                   "(simulated steady-state runs through the experiment's "
                                   "analysis); held out: fitted on the identification runs only"))
         sub.append(details("Tests of the forward selection", html_table(_tests_table(doc))))
+        if doc.get("held"):
+            held = pd.DataFrame([{"parameter": n, **e} for n, e in doc["held"].items()])
+            sub.append(html_table(held, caption="Held in every fit (not determined by these "
+                                  "data): value, source and reason"))
+        skipped = [f"{k}: {v['reason']}" for k, v in (doc.get("simulations") or {}).items()
+                   if not v.get("simulated") and v.get("reason")]
+        if skipped:
+            sub.append(paragraph("Not simulated: " + "; ".join(skipped) + "."))
         if doc.get("extension"):
             ext = pd.DataFrame([{"cause": n, "parameter": k, "value": v,
                                  "standard error": p.get(k + "_se"),
