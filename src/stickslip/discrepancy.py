@@ -2111,7 +2111,8 @@ def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str,
             sub.append(html_table(held, caption="Held in every fit (not determined by these "
                                   "data): value, source and reason"))
         skipped = [f"{k}: {v['reason']}" for k, v in (doc.get("simulations") or {}).items()
-                   if not v.get("simulated") and v.get("reason")]
+                   if not v.get("simulated") and v.get("reason")
+                   and v["reason"] != "simulate is off"]
         if skipped:
             sub.append(paragraph("Not simulated: " + "; ".join(skipped) + "."))
         if doc.get("extension"):
