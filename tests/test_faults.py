@@ -7,7 +7,7 @@ The table is the README's section "Faults and what happens"; a test named there 
 - the loader (``stickslip.logs.load_condition``): a condition folder with one fault beside an
   untouched one; the faulty condition is rejected with exactly that problem, the other loads
   unchanged, and doing what the message says makes the faulty one load as before;
-- the summary history (``stickslip.tracking`` and ``workflow/scripts/build_summary*.py``, run
+- the summary history (``stickslip.report.tracking`` and ``workflow/scripts/build_summary*.py``, run
   as Snakemake runs them, with a stand-in for its ``snakemake`` object): a damaged
   ``results/summary_history.csv`` keeps its bytes, ``summary.csv`` and the report's summary
   are still made, the job's log and the section name the file, the line and what to do;

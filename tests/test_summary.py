@@ -1,5 +1,5 @@
-"""Tests of the experiment tracking (stickslip.tracking: summary.csv, its history, provenance
-helpers) and of the summary, comparison and provenance sections (stickslip.summary), on fake
+"""Tests of the experiment tracking (stickslip.report.tracking: summary.csv, its history, provenance
+helpers) and of the summary, comparison and provenance sections (stickslip.report.summary), on fake
 result documents."""
 
 from __future__ import annotations

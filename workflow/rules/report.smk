@@ -14,7 +14,7 @@ REPORT_SECTIONS.extend(["comparison", "provenance"])
 #: without it the summary shows its verdict as not computed.
 DISCREPANCY = rules.has("diagnose_discrepancy")
 #: Append-only history of results/summary.csv: a side file of summarise_conditions, on purpose
-#: not an output (Snakemake deletes outputs before rerunning a job); see stickslip.tracking.
+#: not an output (Snakemake deletes outputs before rerunning a job); see stickslip.report.tracking.
 SUMMARY_HISTORY = "results/summary_history.csv"
 #: The code that made the report: a params of the provenance and the report, so that a new
 #: commit (or newly uncommitted changes) or new software re-renders them.

@@ -3,7 +3,7 @@
 """The conditions' key results -> results/summary.csv; appends changed rows to the history.
 
 A history that cannot be read is left as it is (nothing appended) and the job still succeeds:
-the error is logged here and shown in the report's summary (stickslip.tracking.read_history).
+the error is logged here and shown in the report's summary (stickslip.report.tracking.read_history).
 """
 
 import logging

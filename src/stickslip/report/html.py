@@ -310,7 +310,7 @@ class Report:
 
     ``config``, if not empty, is shown folded in the header (the pipeline shows the resolved
     configuration in its provenance section instead); ``version`` defaults to the installed
-    stickslip version; ``commit`` is the git commit of the code (:func:`stickslip.tracking.
+    stickslip version; ``commit`` is the git commit of the code (:func:`stickslip.report.tracking.
     git_commit`), shown in the header when given. There is no generation time: identical
     inputs give an identical report.
     """

@@ -4,7 +4,7 @@
   (normal force, temperature band, the lower-disc friction parameters of eq. (4) with 95 %
   intervals, ``u_E``, the Hopf voltages, the fold E of the model and of the experiment, the
   verdict of the discrepancy stage), read from ``results/summary.csv``
-  (:mod:`stickslip.tracking`), and what changed since the last run on different data;
+  (:mod:`stickslip.report.tracking`), and what changed since the last run on different data;
 - :func:`comparison_section` -- the identified friction and the bifurcation diagrams of all
   conditions together, with the measured friction and the experimental diagrams (Figs. 14-17
   of the paper), and the series in normal force and in temperature that the paper discusses;
@@ -133,7 +133,7 @@ def summary_table(summary: pd.DataFrame) -> pd.DataFrame:
 
 
 def changes_table(changes: pd.DataFrame) -> pd.DataFrame:
-    """The rows of :func:`stickslip.tracking.changes_since_other_data` for reading."""
+    """The rows of :func:`stickslip.report.tracking.changes_since_other_data` for reading."""
     return pd.DataFrame({
         "condition": changes["condition"],
         "quantity": changes["column"],
@@ -154,12 +154,12 @@ def summary_section(summary: pd.DataFrame, discrepancies: Mapping[str, Mapping[s
     """The "Summary" section: the conditions' key results and what changed since the last
     run on different data.
 
-    ``summary`` is ``results/summary.csv`` (:func:`stickslip.tracking.read_summary`);
+    ``summary`` is ``results/summary.csv`` (:func:`stickslip.report.tracking.read_summary`);
     ``discrepancies`` maps conditions to their ``discrepancy.json`` (empty when the stage is
     not computed; its ``summary`` sentences are listed under the table); ``changes`` is
-    :func:`stickslip.tracking.changes_since_other_data`; ``history_entries`` the number of
+    :func:`stickslip.report.tracking.changes_since_other_data`; ``history_entries`` the number of
     entries in the history; ``history_problem`` why the history could not be read
-    (:func:`stickslip.tracking.read_history_for_report`), shown instead of the comparison.
+    (:func:`stickslip.report.tracking.read_history_for_report`), shown instead of the comparison.
     """
     problem = None if history_problem is None else paragraph(
         f"The history {history_file} cannot be read, so this run appended nothing to it, left "
@@ -434,9 +434,9 @@ def provenance_section(*, records: Sequence[Mapping[str, Any]],
 
     ``records``: the ``ingest.json`` of every condition folder (their data checksums);
     ``checksums``: per condition the files with size and SHA-256
-    (:func:`stickslip.tracking.file_checksums`); ``config``: the resolved configuration;
-    ``software``: :func:`stickslip.tracking.software_versions`; ``commit``:
-    :func:`stickslip.tracking.git_commit`; ``times``: :func:`stickslip.tracking.stage_times`.
+    (:func:`stickslip.report.tracking.file_checksums`); ``config``: the resolved configuration;
+    ``software``: :func:`stickslip.report.tracking.software_versions`; ``commit``:
+    :func:`stickslip.report.tracking.git_commit`; ``times``: :func:`stickslip.report.tracking.stage_times`.
     """
     code = pd.DataFrame([{"item": "git commit", "value": commit},
                          *({"item": k, "value": v} for k, v in software.items())])
