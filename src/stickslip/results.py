@@ -8,15 +8,19 @@ One place for the words every stage and the report use to write and read results
 - the columns of a bifurcation diagram, ``continuation.csv`` (:data:`DIAGRAM_UNITS`,
   :data:`DIAGRAM_COLUMNS`), its kinds of branch and of orbit;
 - the status document a job writes in place of a result it could not make
-  (:func:`status_document`, :func:`failure_of`).
+  (:func:`status_document`, :func:`failure_of`);
+- :func:`to_jsonable`, the form in which a result document is written as JSON.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 #: The steady-state regimes (an empty string: not settled).
 REGIMES: tuple[str, ...] = ("stuck", "equilibrium", "stick_slip", "cycle")
@@ -126,3 +130,18 @@ def failure_of(document: Mapping[str, Any] | str | Path) -> dict[str, Any] | Non
     return None
 
 
+
+
+def to_jsonable(x: Any) -> Any:
+    """``x`` in the form a result's JSON file holds it: dicts with string keys, lists for lists
+    and tuples, numpy scalars as Python numbers, non-finite floats (NaN, inf) as None (JSON
+    ``null``, which ``json.dumps(..., allow_nan=False)`` accepts); anything else unchanged."""
+    if isinstance(x, dict):
+        return {str(k): to_jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [to_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
