@@ -27,6 +27,7 @@ rule all:
     default_target: True
     input:
         "reports/report.html",
+        CONTINUATION_FIGURES,
 
 
 onsuccess:

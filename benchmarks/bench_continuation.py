@@ -29,15 +29,13 @@ import numpy as np
 from bench_simulate import best_of  # benchmarks/ is on the path when run as a script
 
 from stickslip.continuation import (
-    KIND_EQUILIBRIUM,
-    KIND_EQUILIBRIUM_SET,
-    KIND_PERIODIC,
     ContinuationSettings,
     bifurcation_diagram,
     brute_force_fold,
     brute_force_sweep,
 )
 from stickslip.model import NOMINAL
+from stickslip.results import KIND_EQUILIBRIUM, KIND_EQUILIBRIUM_SET, KIND_PERIODIC
 from stickslip.simulate import warm_up
 
 

@@ -8,36 +8,38 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 from numpy.testing import assert_allclose
+from snakemake.iocontainers import Wildcards
+from snakemake.ioutils.lookup import lookup
 
 from stickslip.continuation import (
-    COLUMNS,
-    KIND_EQUILIBRIUM,
-    KIND_EQUILIBRIUM_SET,
-    KIND_PERIODIC,
-    UNITS,
+    LOWER_FRICTION_KEYS,
     ContinuationSettings,
-    amplitude_at,
     bifurcation_diagram,
     brute_force_fold,
     brute_force_sweep,
     friction_variant,
     hopf_points,
     load_diagram,
-    lookup,
-    plot_diagram,
-    plot_experiment_overlay,
-    plot_overlay,
-    report_section,
     run_continuation,
     section_state,
     steady_state,
-    variant_groups,
-    workflow_variants,
 )
 from stickslip.model import NOMINAL
 from stickslip.report import Section
+from stickslip.report.continuation import amplitude_at, report_section
+from stickslip.report.diagrams import plot_diagram, plot_experiment_overlay, plot_overlay
+from stickslip.results import (
+    DIAGRAM_COLUMNS,
+    DIAGRAM_UNITS,
+    KIND_EQUILIBRIUM,
+    KIND_EQUILIBRIUM_SET,
+    KIND_PERIODIC,
+    ORBIT_SLIP,
+    ORBIT_STICK_SLIP,
+)
 from stickslip.simulate import State, flow, simulate
 from stickslip.thresholds import compute_thresholds, equilibrium, jacobian
+from stickslip.workflow import friction_variant_groups, friction_variant_jobs
 
 #: The friction variants of the shipped config (Section 4.3).
 VARIANTS = {
@@ -125,9 +127,9 @@ def test_nominal_diagram_has_the_structure_of_fig_9(nominal, thresholds):
     assert 3.7 < pts["E"]["u_c"] < 3.95
     branches = pts["branches"]
     assert {b: (v["orbit"], v["start"], v["end"]) for b, v in branches.items()} == {
-        "p1": ("slip", "hopf", "grazing"),
-        "p2": ("stick-slip", "grazing", "grazing"),
-        "p3": ("slip", "grazing", "hopf"),
+        "p1": (ORBIT_SLIP, "hopf", "grazing"),
+        "p2": (ORBIT_STICK_SLIP, "grazing", "grazing"),
+        "p3": (ORBIT_SLIP, "grazing", "hopf"),
     }
     p1, p2, p3 = (_periodic(t, b) for b in ("p1", "p2", "p3"))
     assert not p1.stable.any() and p2.stable.all() and not p3.stable.any()
@@ -150,11 +152,13 @@ def test_nominal_diagram_has_the_structure_of_fig_9(nominal, thresholds):
 def test_a_seed_cycle_finds_the_same_diagram_without_the_hopf_points(nominal):
     # Started only from the stick-slip cycle simulated at 1 V, the continuation follows it both
     # ways to the grazing orbits and on along the slip branches: the same D and E.
-    from stickslip.continuation import _Continuer, _periodic_segments, _turning_points
+    from stickslip.continuation.branches import periodic_branches, turning_points
+    from stickslip.continuation.maps import Shooting
 
-    paths, _ = _periodic_segments(_Continuer(NOMINAL, nominal.settings), [])
-    assert [[seg.kind for seg in path] for path in paths] == [["slip", "stick-slip", "slip"]]
-    folds = sorted(f["u_c"] for f in _turning_points(paths))
+    paths, _ = periodic_branches(Shooting.of(NOMINAL, nominal.settings), [])
+    assert [[seg.kind for seg in path] for path in paths] == [
+        [ORBIT_SLIP, ORBIT_STICK_SLIP, ORBIT_SLIP]]
+    folds = sorted(f["u_c"] for f in turning_points(paths))
     assert_allclose(folds, [nominal.points["D"]["u_c"], nominal.points["E"]["u_c"]], atol=1e-7)
 
 
@@ -294,7 +298,7 @@ def test_friction_variant_changes_only_the_lower_friction():
 def test_outputs_round_trip(nominal, tmp_path):
     csv, js = nominal.write(tmp_path)
     table, points = load_diagram(tmp_path)
-    assert list(table.columns) == COLUMNS and set(UNITS) < set(COLUMNS)
+    assert tuple(table.columns) == DIAGRAM_COLUMNS and set(DIAGRAM_UNITS) < set(DIAGRAM_COLUMNS)
     assert set(table.kind) == {KIND_EQUILIBRIUM, KIND_EQUILIBRIUM_SET, KIND_PERIODIC}
     pd.testing.assert_frame_equal(table, nominal.table, check_exact=False, rtol=1e-11)
     raw = json.loads(js.read_text())
@@ -318,23 +322,22 @@ def test_settings_are_checked():
 def test_workflow_variants_from_the_config_block():
     block = {"friction_variants": {"nd": {"base": "nominal", "title": "ND",
                                           "variants": {"low": {"T_cl": 0.1}}}}}
-    table = workflow_variants(block, {"nominal": "nominal"})
+    table = friction_variant_jobs(block, {"nominal": "nominal"}, LOWER_FRICTION_KEYS)
     assert table == {"low": {"group": "nd", "base": "nominal", "base_spec": "nominal",
                              "base_files": [], "overrides": {"T_cl": 0.1}}}
-    assert variant_groups(block) == {"nd": {"base": "nominal", "title": "ND",
-                                            "variants": ["low"]}}
-
-    class Wildcards:
-        variant = "low"
-
-    assert lookup(table, "overrides")(Wildcards()) == {"T_cl": 0.1}
+    assert friction_variant_groups(block) == {"nd": {"base": "nominal", "title": "ND",
+                                                     "variants": ["low"]}}
+    # As the rule continue_variant looks its params up (Snakemake's lookup).
+    wildcards = Wildcards(fromdict={"variant": "low"})
+    assert lookup(dpath="{variant}/overrides", within=table)(wildcards) == {"T_cl": 0.1}
+    assert lookup(dpath="{variant}/base_files", within=table)(wildcards) == []
     with pytest.raises(ValueError, match="not one of the parameter sets"):
-        workflow_variants({"friction_variants": {"nd": {"base": "hot", "variants": {}}}},
-                          {"nominal": "nominal"})
+        friction_variant_jobs({"friction_variants": {"nd": {"base": "hot", "variants": {}}}},
+                              {"nominal": "nominal"}, LOWER_FRICTION_KEYS)
     with pytest.raises(ValueError, match="not lower-friction"):
-        workflow_variants({"friction_variants": {"nd": {"base": "nominal",
-                                                        "variants": {"x": {"k_m": 1}}}}},
-                          {"nominal": "nominal"})
+        friction_variant_jobs({"friction_variants": {"nd": {"base": "nominal",
+                                                            "variants": {"x": {"k_m": 1}}}}},
+                              {"nominal": "nominal"}, LOWER_FRICTION_KEYS)
 
 
 def test_figures_and_report_section(variants):
@@ -362,10 +365,12 @@ def test_figures_and_report_section(variants):
     Section.from_dict(section.to_dict())  # serialisable
 
 
-def test_run_continuation_resolves_specs_and_overrides():
-    d, fig = run_continuation({"base": "nominal"}, "quick", {"u_max": 0.5, "u_step": 0.05,
-                                                             "seeds": []},
-                              overrides={"b_l": 0.0105})
+def test_run_continuation_resolves_specs_and_overrides(tmp_path):
+    d = run_continuation({"base": "nominal"}, "quick", {"u_max": 0.5, "u_step": 0.05,
+                                                        "seeds": []},
+                         overrides={"b_l": 0.0105})
+    d.write(tmp_path)  # the figure is drawn from the files (rule plot_bifurcation)
+    fig = plot_diagram(*load_diagram(tmp_path))
     assert d.params.name == "quick" and isinstance(fig, Figure)
     assert d.points["D"]["u_c"] == pytest.approx(0.184625, abs=1e-5)
 
@@ -400,6 +405,6 @@ def test_stribeck_curve_with_negative_damping_from_zero_fig_8a():
     iso = d.table[d.table.kind == KIND_EQUILIBRIUM]
     assert not iso.stable[(iso.u_c > pts["A"]["u_c"]) & (iso.u_c < pts["C"]["u_c"])].any()
     assert 3.5 < pts["E"]["u_c"] < 3.7 and pts["E"].get("resolved") is False
-    stick = d.table[d.table.orbit == "stick-slip"]
+    stick = d.table[d.table.orbit == ORBIT_STICK_SLIP]
     assert stick.stable.all() and stick.u_c.min() < pts["A"]["u_c"] + 1e-3
     assert stick.period.max() > 100.0

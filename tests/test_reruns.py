@@ -47,7 +47,8 @@ DATA_RULES = {"ingest_condition", "analyse_steady_states"}
 JOINT_RULES = {"identify_models"}
 #: Per condition, downstream of the joint identification: rerun for every condition whenever
 #: the identification does.
-IDENTIFIED_RULES = {"write_identified_model", "continue_orbits_condition", "diagnose_discrepancy"}
+IDENTIFIED_RULES = {"write_identified_model", "continue_orbits_condition",
+                    "plot_condition_bifurcation", "diagnose_discrepancy"}
 #: The summary table, the report's sections that take every condition's results (and the
 #: provenance, which takes every input file and section), and the report.
 REPORT_RULES = {
@@ -68,6 +69,8 @@ PARAMETER_SET_RULES = {
     "plot_friction",
     "continue_orbits",
     "continue_variant",
+    "plot_bifurcation",
+    "plot_variant_bifurcation",
     "build_model_section",
 }
 #: A class may name a rule of a stage not (yet) in the workflow; only the workflow's rules count.

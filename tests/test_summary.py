@@ -17,11 +17,12 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from stickslip.continuation import OVERLAY_COLORS
 from stickslip.model import NOMINAL
 from stickslip.report import NA, RUN_DEPENDENT_CLASS, Report, Section, render_html, slug
 from stickslip.report import summary as sm
 from stickslip.report import tracking as tr
+from stickslip.report.diagrams import OVERLAY_COLORS
+from stickslip.results import ORBIT_STICK_SLIP
 from stickslip.workflow import folder_checksum
 
 T0 = datetime(2026, 1, 5, 9, 0, tzinfo=UTC)
@@ -424,7 +425,7 @@ def fake_compared(scale: float, experiment: bool = True) -> sm.ComparedCondition
     orbit = pd.DataFrame({"branch": "p1", "kind": "periodic", "u_c": u[:5],
                           "omega_max": scale * (u[:5] + 1), "omega_min": 0.0,
                           "omega_eq": np.nan, "period": 10 / u[:5], "stable": True,
-                          "max_abs_multiplier": 0.5, "orbit": "stick-slip", "label": ""})
+                          "max_abs_multiplier": 0.5, "orbit": ORBIT_STICK_SLIP, "label": ""})
     table = pd.concat([eq, orbit], ignore_index=True)
     measured = pd.DataFrame({"u_c": [0.5, 2.5], "regime": ["stick_slip", "equilibrium"],
                              "omega_mean": [1.0, 7.5], "omega_max": [4.0, 7.6],

@@ -113,7 +113,6 @@ from scipy.signal import lfilter
 from scipy.stats import wilcoxon
 
 from . import experiment as _experiment
-from .continuation import _jsonable
 from .identify import (
     IdentificationSettings,
     Prepared,
@@ -126,6 +125,7 @@ from .identify import (
 )
 from .logs import Condition, Run
 from .model import NOMINAL, UNITS, ExtendedStribeck, Parameters, StribeckViscous
+from .results import to_jsonable as _jsonable
 from .simulate import State, VoltageSchedule, simulate
 
 log = logging.getLogger(__name__)
@@ -1942,7 +1942,7 @@ def plot_before_after(result: ConditionDiscrepancy, identified_table: pd.DataFra
                       identified_points: Mapping[str, Any], experiment_table: pd.DataFrame):
     """The identified model's diagram (path following, lines) and the extended model's (sweep,
     markers) over the experiment's."""
-    from .continuation import plot_experiment_overlay
+    from .report.diagrams import plot_experiment_overlay
 
     fig = plot_experiment_overlay(identified_table, identified_points, experiment_table,
                                   title=f"{result.document['condition']}: diagram before "

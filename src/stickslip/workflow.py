@@ -1,7 +1,10 @@
-"""Helpers the workflow's scripts share: logging, checksums, the ingest policy, and the
-isolation of one condition's failure.
+"""Helpers the workflow's scripts and rules share: logging, checksums, the ingest policy, the
+isolation of one condition's failure, the friction variants as jobs, the package sources of a
+job.
 
-The scripts in ``workflow/scripts/`` hold no science; what they have in common lives here.
+The scripts in ``workflow/scripts/`` hold no science; what they have in common lives here. Every
+job's package sources include this module and what it imports (:func:`package_sources`), so it
+imports none of the science it plumbs.
 
 **One condition's failure never stops the others.** A per-condition job runs its work through
 :func:`run_condition_job`. If the work raises, or an upstream result of the same condition is a
@@ -23,11 +26,12 @@ import json
 import logging
 import shutil
 import traceback
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from .logs import LoaderSettings, LogFormatError, load_condition
+from .model import PARAMETER_SETS as BUILTIN_PARAMETER_SETS
 from .results import FAILED, SKIPPED, failure_of, status_document
 
 log = logging.getLogger(__name__)
@@ -158,6 +162,50 @@ def split_failed(paths: Iterable[str | Path]) -> tuple[list[str], dict[str, dict
         else:
             failed[Path(path).parent.name] = record
     return ok, failed
+
+
+# -- the friction variants (Section 4.3) as jobs ---------------------------------------------------
+def friction_variant_jobs(block: Mapping[str, Any] | None, parameter_sets: Mapping[str, Any],
+                          overridable: Collection[str]) -> dict[str, dict[str, Any]]:
+    """The friction variants of the config block ``continuation`` (its ``friction_variants``:
+    ``{group: {base, title, variants: {name: overrides}}}``), flattened for the rules
+    ``continue_variant`` and ``plot_variant_bifurcation``: ``{name: {group, base, base_spec,
+    base_files, overrides}}`` (``base_files``: the base's parameter file, an input, if it is
+    given by one).
+
+    ``base`` must be one of the config's ``parameter_sets``; the overrides may only name the
+    parameters ``overridable`` (:data:`stickslip.continuation.LOWER_FRICTION_KEYS`, passed in:
+    this module imports no science); variant names must be unique and not a parameter set's
+    (they are path components).
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for group, entry in dict((block or {}).get("friction_variants") or {}).items():
+        base = entry.get("base")
+        if base not in parameter_sets:
+            raise ValueError(f"config: continuation.friction_variants.{group}.base = {base!r} "
+                             f"is not one of the parameter sets {sorted(parameter_sets)}")
+        spec = parameter_sets[base]
+        files = [spec] if isinstance(spec, str) and spec not in BUILTIN_PARAMETER_SETS else []
+        for name, overrides in dict(entry.get("variants") or {}).items():
+            bad = set(overrides) - set(overridable)
+            if bad:
+                raise ValueError(f"config: continuation.friction_variants.{group}.variants."
+                                 f"{name}: {sorted(bad)} are not lower-friction parameters "
+                                 f"{list(overridable)}")
+            if name in out or name in parameter_sets:
+                raise ValueError(f"config: friction variant name {name!r} is used twice (also "
+                                 "parameter set names are taken)")
+            out[name] = {"group": group, "base": base, "base_spec": spec, "base_files": files,
+                         "overrides": dict(overrides)}
+    return out
+
+
+def friction_variant_groups(block: Mapping[str, Any] | None) -> dict[str, dict[str, Any]]:
+    """``{group: {base, title, variants: [names]}}`` of the config block ``continuation``: one
+    overlay figure of the report each (Figs. 10-11)."""
+    return {group: {"base": entry["base"], "title": entry.get("title", group),
+                    "variants": list(entry.get("variants") or {})}
+            for group, entry in dict((block or {}).get("friction_variants") or {}).items()}
 
 
 # -- the package sources a job depends on ---------------------------------------------------------

@@ -1,18 +1,25 @@
-# Continuation stage ([continuation]): equilibria and periodic orbits followed in u_c.
+# Continuation stage ([continuation]): equilibria and periodic orbits followed in u_c. The
+# continue_* rules write the diagrams (continuation.csv, points.json); the plot_*bifurcation
+# rules draw them (bifurcation.png), so a change of a figure reruns no continuation.
 REPORT_SECTIONS.append("continuation")
 
-from stickslip.continuation import lookup, variant_groups, workflow_variants
+from stickslip.continuation import LOWER_FRICTION_KEYS, NOT_SETTINGS
+from stickslip.workflow import friction_variant_groups, friction_variant_jobs
 
 # The config block (defaults filled in by the schema); the settings of the continuation proper,
 # the friction variants of Section 4.3 (name -> group, base, overrides), their groups.
 CONTINUATION = config["continuation"]
 CONTINUATION_SETTINGS = {
-    key: value
-    for key, value in CONTINUATION.items()
-    if key not in ("friction_variants", "amplitude_voltages")
+    key: value for key, value in CONTINUATION.items() if key not in NOT_SETTINGS
 }
-VARIANTS = workflow_variants(CONTINUATION, config["parameter_sets"])
-VARIANT_GROUPS = variant_groups(CONTINUATION)
+VARIANTS = friction_variant_jobs(CONTINUATION, config["parameter_sets"], LOWER_FRICTION_KEYS)
+VARIANT_GROUPS = friction_variant_groups(CONTINUATION)
+#: The diagrams' figures that no report section embeds, made for `snakemake --report` (targets
+#: of rule all): the friction variants' and, per valid condition, the identified model's.
+CONTINUATION_FIGURES = [
+    *expand("results/continuation/variants/{variant}/bifurcation.png", variant=list(VARIANTS)),
+    valid_condition_outputs("results/conditions/{condition}/figures/bifurcation.png"),
+]
 
 
 wildcard_constraints:
@@ -26,12 +33,6 @@ rule continue_orbits:
     output:
         table="results/model/{parameter_set}/continuation.csv",
         points="results/model/{parameter_set}/points.json",
-        figure=report(
-            "results/model/{parameter_set}/bifurcation.png",
-            category="Continuation",
-            subcategory="Bifurcation diagrams",
-            labels={"parameter set": "{parameter_set}", "figure": "bifurcation diagram"},
-        ),
     log:
         "logs/model/{parameter_set}/continue_orbits.log",
     benchmark:
@@ -50,17 +51,11 @@ rule continue_orbits:
 
 rule continue_variant:
     input:
-        parameter_file=lookup(VARIANTS, "base_files"),
+        parameter_file=lookup(dpath="{variant}/base_files", within=VARIANTS),
         sources=script_sources("continue_orbits"),
     output:
         table="results/continuation/variants/{variant}/continuation.csv",
         points="results/continuation/variants/{variant}/points.json",
-        figure=report(
-            "results/continuation/variants/{variant}/bifurcation.png",
-            category="Continuation",
-            subcategory="Friction variants",
-            labels={"variant": "{variant}", "figure": "bifurcation diagram"},
-        ),
     log:
         "logs/continuation/variants/{variant}/continue_variant.log",
     benchmark:
@@ -70,8 +65,8 @@ rule continue_variant:
         mem_mb=1000,
         runtime=15,
     params:
-        spec=lookup(VARIANTS, "base_spec"),
-        overrides=lookup(VARIANTS, "overrides"),
+        spec=lookup(dpath="{variant}/base_spec", within=VARIANTS),
+        overrides=lookup(dpath="{variant}/overrides", within=VARIANTS),
         settings=CONTINUATION_SETTINGS,
     script:
         "../scripts/continue_orbits.py"
@@ -84,12 +79,6 @@ rule continue_orbits_condition:
     output:
         table="results/conditions/{condition}/continuation.csv",
         points="results/conditions/{condition}/points.json",
-        figure=report(
-            "results/conditions/{condition}/figures/bifurcation.png",
-            category="Continuation",
-            subcategory="Identified models",
-            labels={"condition": "{condition}", "figure": "bifurcation diagram"},
-        ),
     log:
         "logs/conditions/{condition}/continue_orbits_condition.log",
     benchmark:
@@ -103,6 +92,73 @@ rule continue_orbits_condition:
         settings=CONTINUATION_SETTINGS,
     script:
         "../scripts/continue_orbits.py"
+
+
+# -- figures (cf. Fig. 9), from the diagrams' files ---------------------------------------------
+rule plot_bifurcation:
+    input:
+        table="results/model/{parameter_set}/continuation.csv",
+        points="results/model/{parameter_set}/points.json",
+        sources=script_sources("plot_bifurcation"),
+    output:
+        figure=report(
+            "results/model/{parameter_set}/bifurcation.png",
+            category="Continuation",
+            subcategory="Bifurcation diagrams",
+            labels={"parameter set": "{parameter_set}", "figure": "bifurcation diagram"},
+        ),
+    log:
+        "logs/model/{parameter_set}/plot_bifurcation.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/plot_bifurcation.py"
+
+
+rule plot_variant_bifurcation:
+    input:
+        table="results/continuation/variants/{variant}/continuation.csv",
+        points="results/continuation/variants/{variant}/points.json",
+        sources=script_sources("plot_bifurcation"),
+    output:
+        figure=report(
+            "results/continuation/variants/{variant}/bifurcation.png",
+            category="Continuation",
+            subcategory="Friction variants",
+            labels={"variant": "{variant}", "figure": "bifurcation diagram"},
+        ),
+    log:
+        "logs/continuation/variants/{variant}/plot_variant_bifurcation.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/plot_bifurcation.py"
+
+
+rule plot_condition_bifurcation:
+    input:
+        table="results/conditions/{condition}/continuation.csv",
+        points="results/conditions/{condition}/points.json",
+        sources=script_sources("plot_bifurcation"),
+    output:
+        figure=report(
+            "results/conditions/{condition}/figures/bifurcation.png",
+            category="Continuation",
+            subcategory="Identified models",
+            labels={"condition": "{condition}", "figure": "bifurcation diagram"},
+        ),
+    log:
+        "logs/conditions/{condition}/plot_condition_bifurcation.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/plot_bifurcation.py"
 
 
 rule build_continuation_section:

@@ -7,8 +7,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from stickslip.continuation import load_diagram, report_section
+from stickslip.continuation import load_diagram
 from stickslip.report import with_failures
+from stickslip.report.continuation import report_section
 from stickslip.workflow import setup_logging, split_failed
 
 setup_logging(snakemake.log[0])

@@ -1,13 +1,12 @@
 # `snakemake` is defined by Snakemake's script preamble.
 # ruff: noqa: F821
 """Bifurcation diagram of one parameter set, friction variant or identified model ->
-continuation.csv, points.json and the figure (cf. Fig. 9)."""
+continuation.csv and points.json (cf. Fig. 9; the figure is the rules plot_*bifurcation's)."""
 
 import logging
 from pathlib import Path
 
 from stickslip.continuation import run_continuation
-from stickslip.report.style import save_figure
 from stickslip.workflow import run_condition_job, setup_logging
 
 setup_logging(snakemake.log[0])
@@ -23,12 +22,9 @@ overrides = snakemake.params.overrides
 
 def main():
     logging.info("parameter set %r: spec %r, friction overrides %r", name, spec, overrides)
-    diagram, figure = run_continuation(spec, name, snakemake.params.settings,
-                                       overrides=overrides)
+    diagram = run_continuation(spec, name, snakemake.params.settings, overrides=overrides)
     diagram.write(Path(snakemake.output.table).parent)
-    save_figure(figure, snakemake.output.figure)
-    logging.info("wrote %s, %s and %s", snakemake.output.table, snakemake.output.points,
-                 snakemake.output.figure)
+    logging.info("wrote %s and %s", snakemake.output.table, snakemake.output.points)
 
 
 if model is None:  # a configured parameter set: its failure is the configuration's, shown

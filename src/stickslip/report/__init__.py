@@ -9,8 +9,10 @@ The science subpackages compute and write result files (JSON, CSV; documented in
 - one module per section: :mod:`~stickslip.report.data` ("Measured data"),
   :mod:`~stickslip.report.model` ("Model and thresholds"),
   :mod:`~stickslip.report.identification` ("Identified models"),
+  :mod:`~stickslip.report.continuation` ("Bifurcation analysis"),
   :mod:`~stickslip.report.summary` (summary, comparison of the conditions, provenance);
-- figures: :mod:`~stickslip.report.friction` (friction laws);
+- figures: :mod:`~stickslip.report.friction` (friction laws), :mod:`~stickslip.report.diagrams`
+  (bifurcation diagrams, Figs. 9-12);
 - :mod:`~stickslip.report.tracking` -- ``results/summary.csv``, its history, provenance.
 
 The names of :mod:`~stickslip.report.html` are importable from here (``from stickslip.report

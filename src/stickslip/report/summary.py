@@ -26,14 +26,10 @@ from markupsafe import escape
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from ..continuation import (
-    EXPERIMENT_EQUILIBRIUM,
-    EXPERIMENT_VIBRATION,
-    OVERLAY_COLORS,
-    load_diagram,
-    plot_overlay,
-)
+from ..continuation import load_diagram
 from ..model import UNITS, Parameters
+from ..results import EQUILIBRIUM_REGIMES, VIBRATING
+from .diagrams import OVERLAY_COLORS, plot_overlay
 from .html import (
     NA,
     Section,
@@ -258,7 +254,7 @@ def load_compared(params: Sequence[str | Path], points: Sequence[str | Path],
 def plot_conditions(conditions: Mapping[str, ComparedCondition],
                     samples: pd.DataFrame | None = None, title: str = "") -> Figure:
     """The conditions together (Figs. 14-15, 17): the figure of
-    :func:`stickslip.continuation.plot_overlay` -- (a) identified lower-disc friction, (b)
+    :func:`stickslip.report.diagrams.plot_overlay` -- (a) identified lower-disc friction, (b)
     bifurcation diagrams, (c) periods -- with, in each condition's colour, the measured
     friction (``samples``: ``friction_samples.csv``, ``omega_l > 0``) in (a) and the
     experimental diagram in (b) and (c) (x: constant velocity, o: max and min of a
@@ -283,8 +279,8 @@ def plot_conditions(conditions: Mapping[str, ComparedCondition],
                           markersize=1.5, alpha=0.25, color=color, zorder=1)
             if c.experiment is not None and len(c.experiment):
                 regime = c.experiment["regime"].fillna("").astype(str)
-                eq = c.experiment[regime.isin(EXPERIMENT_EQUILIBRIUM)]
-                vib = c.experiment[regime.isin(EXPERIMENT_VIBRATION)]
+                eq = c.experiment[regime.isin(EQUILIBRIUM_REGIMES)]
+                vib = c.experiment[regime.isin(VIBRATING)]
                 kw = {"color": color, "linestyle": "none", "markersize": 4}
                 ax_d.plot(eq["u_c"], eq["omega_mean"], marker="x", **kw)
                 for column in ("omega_max", "omega_min"):
