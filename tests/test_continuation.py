@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -39,7 +40,7 @@ from stickslip.results import (
 )
 from stickslip.simulate import State, flow, simulate
 from stickslip.thresholds import compute_thresholds, equilibrium, jacobian
-from stickslip.workflow import friction_variant_groups, friction_variant_jobs
+from stickslip.workflow import friction_variant_groups, friction_variant_jobs, script_sources
 
 #: The friction variants of the shipped config (Section 4.3).
 VARIANTS = {
@@ -363,6 +364,17 @@ def test_figures_and_report_section(variants):
                       "Condition: cond"]
     assert "as the paper concludes" in "".join(section.subsections[1].blocks)
     Section.from_dict(section.to_dict())  # serialisable
+
+
+def test_the_continuation_jobs_run_no_figure_code():
+    # A job's package sources are its inputs: the continuation's hold no report code, so a
+    # change of a figure reruns the figure rule (which does hold it) and no continuation.
+    scripts = Path(__file__).resolve().parents[1] / "workflow" / "scripts"
+    science = script_sources(scripts / "continue_orbits.py")
+    assert any(s.endswith("continuation/following.py") for s in science)
+    assert not any(Path(s).parent.name == "report" for s in science), science
+    figure = script_sources(scripts / "plot_bifurcation.py")
+    assert any(s.endswith("report/diagrams.py") for s in figure)
 
 
 def test_run_continuation_resolves_specs_and_overrides(tmp_path):

@@ -8,11 +8,14 @@ What reruns is stated per rule in the classes below. The one non-obvious entry: 
 identification is **joint** (``identification.shared``: the upper disc, the string and the
 inertias are estimated over all conditions at once, in the single job ``identify_models``), so
 new or edited data of one condition changes every condition's identified model, and the jobs
-downstream of it (``write_identified_model``, ``continue_orbits_condition``) rerun for every
-condition. A condition's own data jobs (ingest, steady-state analysis) and everything that
-depends on parameter sets only never rerun for another condition's data.
+downstream of it (``write_identified_model``, ``continue_orbits_condition`` and its figure)
+rerun for every condition. A condition's own data jobs (ingest, steady-state analysis) and
+everything that depends on parameter sets only never rerun for another condition's data.
 
-A new rule must be put in one of the classes (``test_every_rule_is_classified``).
+A new rule must be put in one of the classes (``test_every_rule_is_classified``). A figure rule
+reruns with the files it draws, so it is in the class of the rule that writes them
+(``plot_bifurcation`` with ``continue_orbits``, ``plot_condition_bifurcation`` with
+``continue_orbits_condition``).
 """
 
 from __future__ import annotations

@@ -146,7 +146,8 @@ def report_section(
     """The report's "Bifurcation analysis" section.
 
     ``diagrams``: ``{set: (table, points)}`` of the config's parameter sets (as read by
-    :func:`load_diagram`), ``figures``: their Fig. 9 figures; ``variants`` and ``groups``: the
+    :func:`stickslip.continuation.load_diagram`), ``figures``: their Fig. 9 figures
+    (``bifurcation.png``); ``variants`` and ``groups``: the
     friction variants' diagrams and ``{group: {base, title, variants}}`` (Figs. 10-11, drawn
     here); ``conditions``: ``{condition: (table, points, experiment or None)}`` for the
     identified models, overlaid with the experimental diagram (Fig. 12).
