@@ -2,9 +2,10 @@
 
 A branch is started at each Hopf point and at the stick-slip cycles reached by simulations from
 rest at the ``seeds`` voltages, unless they lie on a branch already found
-(:mod:`stickslip.continuation.starts`), and followed (:func:`stickslip.continuation.following.
-follow`). Where it ends at a grazing orbit the other family is started there, into its own
-side, and followed on: a *path* is the list of segments so joined (:func:`periodic_branches`).
+(:mod:`stickslip.continuation.starts`), and followed
+(:func:`~stickslip.continuation.following.follow`). Where it ends at a grazing orbit the other
+family is started there, into its own side, and followed on: a *path* is the list of segments
+so joined (:func:`periodic_branches`).
 
 **D** and **E** of Fig. 9 are the lowest and the highest turning point in ``u_c`` of the paths
 (:func:`turning_points`). In the nominal case they are *discontinuous fold bifurcations*: the
