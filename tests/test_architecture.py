@@ -19,7 +19,7 @@ PACKAGE = REPO / "src" / "stickslip"
 SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 
 #: The science: compute and read/write result files; never draw, never render.
-SCIENCE = ("model", "simulate", "thresholds", "logs", "identify", "identifiability",
+SCIENCE = ("model", "simulate", "thresholds", "logs", "signals", "weakform", "identify",
            "experiment", "continuation", "discrepancy", "rig", "results", "config", "workflow")
 #: What the science must not import.
 PRESENTATION = ("matplotlib", "jinja2", "stickslip.report")

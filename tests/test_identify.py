@@ -6,13 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from stickslip.identify import (
-    FIT_NAMES,
-    IdentificationSettings,
-    encoder_quantum,
-    identify,
-    stick_mask,
-)
+from stickslip.identify import FIT_NAMES, IdentificationSettings, identify, prepare_run
 from stickslip.logs import Condition, ConditionInfo
 from stickslip.model import NOMINAL, Parameters
 from stickslip.rig import ConditionSpec, Effect, Protocol, Sensing, record_condition
@@ -54,17 +48,20 @@ def _within_tolerance(values, truth):
     return {n: e for n, e in err.items() if e > ABS_TOL.get(n, REL_TOL.get(n, 0.02))}
 
 
-def test_encoder_quantum_is_found_when_no_single_count_step_occurs():
+def test_encoder_quantum_is_found_when_no_single_count_step_occurs(nominal_condition):
     q = 2 * np.pi / 2000
     rng = np.random.default_rng(0)
     counts = np.cumsum(rng.integers(2, 6, 500))  # never a one-count increment
-    assert encoder_quantum(counts * q + 0.3) == pytest.approx(q, rel=1e-9)
+    run = next(r for r in nominal_condition.runs if r.run == "ss_02_rest")
+    run = dataclasses.replace(run, t=run.t[:500], u=run.u[:500], theta_u=counts * q + 0.3,
+                              theta_l=run.theta_l[:500])
+    prepared = prepare_run("nominal", run, IdentificationSettings())
+    assert prepared.quantum_u == pytest.approx(q, rel=1e-9)
 
 
 def test_stick_phases_are_found_from_quantised_angles(nominal_condition):
     run = next(r for r in nominal_condition.runs if r.run == "ss_02_rest")
-    q = encoder_quantum(run.theta_l)
-    rest = stick_mask(run.t, run.theta_l, q, 0.1)
+    rest = prepare_run("nominal", run, IdentificationSettings(stick_min_s=0.1)).rest_l
     truth = simulate(NOMINAL, run.u_c, run.t)  # the rig without sensing (noise aside)
     # A disc that starts to slip shows it only once it has moved by a count: the boundaries are
     # resolved to a fraction of a second, everything else must agree.

@@ -28,7 +28,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from .logs import LoaderSettings, _g
+from .logs import LoaderSettings, g6
 from .model import PARAMETER_SETS, parameter_set
 
 __all__ = ["PARAMETER_FILE_SUFFIXES", "check_config", "config_problems"]
@@ -55,8 +55,8 @@ def config_problems(cfg: Mapping[str, Any], cwd: str | Path | None = None) -> li
     amp_ok = amp["u_min"] < amp["u_max"]
     if not amp_ok:
         problems.append(
-            f"amplifier.u_min ({_g(amp['u_min'])} V) must be below amplifier.u_max "
-            f"({_g(amp['u_max'])} V): they are the amplifier's input range")
+            f"amplifier.u_min ({g6(amp['u_min'])} V) must be below amplifier.u_max "
+            f"({g6(amp['u_max'])} V): they are the amplifier's input range")
     problems += _parameter_set_problems(cfg["parameter_sets"], base)
     problems += _loader_problems(cfg.get("loader") or {}, amp if amp_ok else None)
     problems += _continuation_problems(cfg.get("continuation") or {})
@@ -110,20 +110,20 @@ def _continuation_problems(block: Mapping[str, Any]) -> list[str]:
         return []
     lo, hi = block["u_min"], block["u_max"]
     if not lo < hi:
-        return [f"continuation.u_min ({_g(lo)} V) must be below continuation.u_max "
-                f"({_g(hi)} V): they are the voltage range of the bifurcation diagrams"]
+        return [f"continuation.u_min ({g6(lo)} V) must be below continuation.u_max "
+                f"({g6(hi)} V): they are the voltage range of the bifurcation diagrams"]
     problems = []
     step = block.get("u_step", 0.0)
     if step > hi - lo:
         problems.append(
-            f"continuation.u_step ({_g(step)} V) is larger than the range continuation.u_max - "
-            f"continuation.u_min ({_g(hi - lo)} V): the diagram would have one voltage; lower "
+            f"continuation.u_step ({g6(step)} V) is larger than the range continuation.u_max - "
+            f"continuation.u_min ({g6(hi - lo)} V): the diagram would have one voltage; lower "
             "u_step or widen the range")
     ds_min, ds_max = block.get("ds_min", 0.0), block.get("ds_max", math.inf)
     if ds_min > ds_max:
         problems.append(
-            f"continuation.ds_min ({_g(ds_min)}) is larger than continuation.ds_max "
-            f"({_g(ds_max)}): every branch would be given up at its first step; lower ds_min")
+            f"continuation.ds_min ({g6(ds_min)}) is larger than continuation.ds_max "
+            f"({g6(ds_max)}): every branch would be given up at its first step; lower ds_min")
     where = "[continuation.u_min, continuation.u_max]"
     problems += _inside("continuation.seeds", block.get("seeds") or [], lo, hi, where,
                         "the continuation would skip it without a word: move it inside or "
@@ -137,5 +137,5 @@ def _continuation_problems(block: Mapping[str, Any]) -> list[str]:
 def _inside(key: str, values: list[Any], lo: float, hi: float, where: str, fix: str
             ) -> list[str]:
     """One problem per value of the list ``key`` outside ``[lo, hi]``."""
-    return [f"{key}[{i}] = {_g(v)} V is outside {where} = [{_g(lo)}, {_g(hi)}] V; {fix}"
+    return [f"{key}[{i}] = {g6(v)} V is outside {where} = [{g6(lo)}, {g6(hi)}] V; {fix}"
             for i, v in enumerate(values) if not lo <= v <= hi]

@@ -114,19 +114,12 @@ from scipy.stats import wilcoxon
 
 from . import experiment as _experiment
 from .continuation import _jsonable
-from .identify import (
-    IdentificationSettings,
-    Prepared,
-    _intervals,
-    _phi,
-    prepare_run,
-    window_length,
-    window_spans,
-    zoh_weights,
-)
+from .identify import IdentificationSettings, Prepared, prepare_run
 from .logs import Condition, Run
 from .model import NOMINAL, UNITS, ExtendedStribeck, Parameters, StribeckViscous
+from .signals import angle_step, intervals, quantise
 from .simulate import State, VoltageSchedule, simulate
+from .weakform import run_windows, window_length
 
 log = logging.getLogger(__name__)
 FloatArray = npt.NDArray[np.float64]
@@ -337,28 +330,16 @@ def observations(condition: Condition, k_m: float, settings: DiscrepancySettings
         sample, wphi, sizes = [], [], []
         for k, r in enumerate(runs):
             m = window_length(r, settings.window_s)
-            dt_r = float(np.median(np.diff(r.t)))
-            phi, d1, d2, w = _phi(m, dt_r)
-            w_u = zoh_weights(phi, dt_r)
-            dphi = np.append(np.diff(phi), 0.0)  # int u phi' for u held over each interval
-            theta = r.theta_u if disc == "upper" else r.theta_l
-            stride = max(1, int(round(settings.stride * m)))
-            for _, a, s in window_spans(r, disc, m, stride):
-                sl = slice(a, a + m)
-                th = theta[sl] - theta[a + m // 2]
-                rows["run"].append(k)
-                rows["unit"].append(unit(k, r.t[a + m // 2] - r.t[0]))
-                rows["dir"].append(s)
-                rows["I0"].append(np.sum(w * phi))
-                rows["I2"].append(np.sum(w * th * d2))
-                rows["I1"].append(np.sum(w * th * d1))
-                rows["Ia"].append(np.sum(w * r.alpha[sl] * phi))
-                rows["Ia1"].append(np.sum(w * (r.alpha[sl] - r.alpha[a + m // 2]) * d1))
-                rows["Iu"].append(np.sum(w_u * r.u[sl]))
-                rows["Iu1"].append(np.sum(dphi * r.u[sl]))
-                sample.append(first[k] + np.arange(a, a + m))
-                wphi.append(w * phi)
-                sizes.append(m)
+            win = run_windows(r, disc, m, max(1, int(round(settings.stride * m))))
+            rows["run"] += [k] * len(win)
+            rows["unit"] += [unit(k, t_mid - r.t[0]) for t_mid in win.t_mid]
+            for name, integral in (("dir", "direction"), ("I0", "I0"), ("I2", "I2"),
+                                   ("I1", "I1"), ("Ia", "Ialpha"), ("Ia1", "Ialpha1"),
+                                   ("Iu", "Iu"), ("Iu1", "Iu1")):
+                rows[name] += list(getattr(win, integral))
+            sample += [first[k] + np.arange(a, a + m) for a in win.start]
+            wphi += [win.weights] * len(win)
+            sizes += [m] * len(win)
         arr = {k: np.asarray(v, dtype=np.int64 if k in ("run", "unit") else float)
                for k, v in rows.items()}
         s = arr["dir"]
@@ -387,7 +368,7 @@ def observations(condition: Condition, k_m: float, settings: DiscrepancySettings
     # Break-away events: the last sample of each stick phase followed by slip.
     b_run, b_unit, b_dir, b_alpha, b_wu, b_ts, b_idx, b_u = [], [], [], [], [], [], [], []
     for k, r in enumerate(runs):
-        for s0, s1 in _intervals(r.rest_l):
+        for s0, s1 in intervals(r.rest_l):
             if s0 == 0 or s1 >= len(r.t) - 2 or s1 - s0 < 2:
                 continue  # a stick from the run's start (unknown dwell) or to its end
             ib = s1 - 1
@@ -1474,8 +1455,8 @@ def _valid_model(fitter: Fitter, fit: Fit, base: Parameters, steady_runs: Sequen
 def simulate_runs(model: SimulationModel, condition: Condition) -> Condition:
     """The condition's steady-state runs as the model would have recorded them: the logged
     voltage from rest, angles sampled at the log's times and quantised as the encoders were."""
-    q_l = _experiment.encoder_step([r.theta_l for r in condition.runs])[0]
-    q_u = _experiment.encoder_step([r.theta_u for r in condition.runs])[0]
+    q_l = angle_step([r.theta_l for r in condition.runs])[0]
+    q_u = angle_step([r.theta_u for r in condition.runs])[0]
     runs = []
     for run in condition.steady_state_runs:
         law = model.law_of_run(run.run)
@@ -1484,8 +1465,8 @@ def simulate_runs(model: SimulationModel, condition: Condition) -> Condition:
         # A run starts after a pause at rest: no lag left, the dwell grown to its limit.
         z0 = (0.0, float(getattr(law, "dwell_gain", 0.0)), 0.0) if law.n_states else ()
         res = simulate(model.params, schedule, t, lower=law, initial=State(z_l=z0))
-        runs.append(replace(run, theta_l=q_l * np.floor(res.theta_l / q_l + 0.5),
-                            theta_u=q_u * np.floor(res.theta_u / q_u + 0.5)))
+        runs.append(replace(run, theta_l=quantise(res.theta_l, q_l, phase=0.5),
+                            theta_u=quantise(res.theta_u, q_u, phase=0.5)))
     return Condition(condition.info, tuple(runs))
 
 

@@ -19,8 +19,8 @@ expected), so that a user can fix a folder in one pass. Thresholds of the plausi
 (gaps, wrapped angles, degrees, the final voltage, minimum length, the largest file, links out
 of the folder) are fields of :class:`LoaderSettings`, so that the workflow's config can pass
 them as one mapping. Whatever a file holds, the loader does not crash and its messages stay
-readable: every number through :func:`_g` (six significant digits), every quoted value through
-:func:`_shown` (cut after 60 characters).
+readable: every number through :func:`g6` (six significant digits), every quoted value through
+:func:`quote` (cut after 60 characters).
 
 :func:`write_run_csv` and :func:`write_condition` write the format with deterministic bytes
 (fixed float formatting; gzip with ``mtime=0`` and no file name in the header), so a virtual
@@ -52,6 +52,7 @@ import yaml
 from scipy.ndimage import median_filter
 
 from stickslip.model import UNITS
+from stickslip.signals import encoder_quantum, increments
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -492,9 +493,10 @@ _QUOTE_LIMIT = 60
 _NAMES_LIMIT = 12
 
 
-def _g(x: float, signed: bool = False) -> str:
-    """Every number in a message: 6 significant digits (``%.6g``), of any size (an integer
-    beyond the float range, as YAML reads a 400-digit number, gives ``1e+400``)."""
+def g6(x: float, signed: bool = False) -> str:
+    """Every number in a message (the loader's and the config's): 6 significant
+    digits (``%.6g``), of any size (an integer beyond the float range, as YAML reads a 400-digit
+    number, gives ``1e+400``)."""
     spec = "+.6g" if signed else ".6g"
     try:
         return format(x, spec)
@@ -502,21 +504,22 @@ def _g(x: float, signed: bool = False) -> str:
         return format(Decimal(x).normalize(), spec)
 
 
-def _shown(value: Any) -> str:
-    """A value read from a user's file, for a message: numbers by :func:`_g`, text quoted and
-    cut after :data:`_QUOTE_LIMIT` characters, ``None`` (an empty YAML key) said so."""
+def quote(value: Any) -> str:
+    """A value read from a user's file (or a result file), for a message: numbers by
+    :func:`g6`, text quoted and cut after :data:`_QUOTE_LIMIT` characters, ``None`` (an empty
+    YAML key) said so."""
     if value is None:
         return "nothing (the value is empty)"
     if isinstance(value, bool):
         return repr(value)
     if isinstance(value, int | float):
-        return _g(value)
+        return g6(value)
     if isinstance(value, list | tuple):
-        return "[" + ", ".join(_shown(v) for v in value[:_NAMES_LIMIT]) + (
+        return "[" + ", ".join(quote(v) for v in value[:_NAMES_LIMIT]) + (
             ", ...]" if len(value) > _NAMES_LIMIT else "]")
     if isinstance(value, dict):
         items = list(value.items())
-        return "{" + ", ".join(f"{_shown(k)}: {_shown(v)}" for k, v in items[:_NAMES_LIMIT]) + (
+        return "{" + ", ".join(f"{quote(k)}: {quote(v)}" for k, v in items[:_NAMES_LIMIT]) + (
             ", ...}" if len(items) > _NAMES_LIMIT else "}")
     text = value if isinstance(value, str) else str(value)
     if len(text) <= _QUOTE_LIMIT:
@@ -524,7 +527,7 @@ def _shown(value: Any) -> str:
     return f"{text[:_QUOTE_LIMIT]!r}... ({len(text)} characters)"
 
 
-def _cut(text: str, limit: int = _QUOTE_LIMIT) -> str:
+def cut(text: str, limit: int = _QUOTE_LIMIT) -> str:
     """Unquoted text for a message (a column name, an error of a parser), cut after ``limit``
     characters."""
     return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
@@ -542,7 +545,7 @@ def _separator_hint(names: Sequence[str]) -> str:
 
 def _names_text(names: Sequence[str]) -> str:
     """Column names found in a header, for a message (each cut, at most _NAMES_LIMIT)."""
-    text = ", ".join(_cut(n) for n in names[:_NAMES_LIMIT])
+    text = ", ".join(cut(n) for n in names[:_NAMES_LIMIT])
     return text + (f", ... ({len(names)} columns)" if len(names) > _NAMES_LIMIT else "")
 
 
@@ -640,11 +643,11 @@ class _TooLarge(Exception):
         self.compressed = compressed
 
     def what(self, s: LoaderSettings) -> str:
-        limit = f"max_file_mb = {_g(s.max_file_mb)} MB"
+        limit = f"max_file_mb = {g6(s.max_file_mb)} MB"
         if self.compressed:
-            size = f"decompresses to more than {limit} (it is {_g(self.size / 1e6)} MB as .gz)"
+            size = f"decompresses to more than {limit} (it is {g6(self.size / 1e6)} MB as .gz)"
         else:
-            size = f"is {_g(self.size / 1e6)} MB, more than {limit}"
+            size = f"is {g6(self.size / 1e6)} MB, more than {limit}"
         return (
             f"{size}; raise loader.max_file_mb in the config if the file really is that large "
             "(the ingest job holds all logs of a condition in memory), or split the log into runs"
@@ -659,10 +662,10 @@ def _read_text(path: Path, shown: str, s: LoaderSettings, out: _Collector) -> st
         out.add(shown, None, err.what(s))
         return None
     except (OSError, EOFError, zlib.error) as err:
-        what = f"cannot be read: {_cut(str(err).strip(), 200)}"
+        what = f"cannot be read: {cut(str(err).strip(), 200)}"
         if _is_gzip_name(path.name):
             what = (
-                f"cannot be read as CSV (gzip): {_cut(str(err).strip() or 'truncated', 200)}; "
+                f"cannot be read as CSV (gzip): {cut(str(err).strip() or 'truncated', 200)}; "
                 "expected a gzip-compressed CSV file (compress it again, or drop .gz from the "
                 "name of a plain text file)"
             )
@@ -734,7 +737,7 @@ class _YamlLoader(yaml.SafeLoader):
             raise yaml.constructor.ConstructorError(
                 None,
                 None,
-                f"{_cut(reason, 100)}: {_shown(node.value)}; quote the value if it is text",
+                f"{cut(reason, 100)}: {quote(node.value)}; quote the value if it is text",
                 node.start_mark,
             ) from None
 
@@ -769,7 +772,7 @@ def _load_yaml(text: str, path: Path, out: _Collector) -> Any:
         mark = getattr(err, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else None
         problem = getattr(err, "problem", None) or str(err)
-        out.add(path, where, f"is not valid YAML ({_cut(problem, 200)})")
+        out.add(path, where, f"is not valid YAML ({cut(problem, 200)})")
         return _NOT_YAML
     finally:
         loader.dispose()
@@ -777,7 +780,7 @@ def _load_yaml(text: str, path: Path, out: _Collector) -> Any:
         out.add(
             path,
             f"line {again}",
-            f"key {_shown(key)} is given twice (first at line {first}); YAML would keep the "
+            f"key {quote(key)} is given twice (first at line {first}); YAML would keep the "
             "last value without a word: delete the one that is wrong",
         )
     return data
@@ -834,20 +837,20 @@ def _read_info(
                 path,
                 "key 'id'",
                 f"must be a string (quote it, id: '{folder.name}'), got {type(cid).__name__} "
-                f"{_shown(cid)}",
+                f"{quote(cid)}",
             )
         elif cid != folder.name:
             out.add(
                 path,
                 "key 'id'",
-                f"is {_shown(cid)} but the folder is named {folder.name!r}; they "
+                f"is {quote(cid)} but the folder is named {folder.name!r}; they "
                 "must be equal (rename the folder or change id)",
             )
         elif not _ID_PATTERN.match(cid):
             out.add(
                 path,
                 "key 'id'",
-                f"{_shown(cid)} may contain only letters, digits, '_', '.', '-' "
+                f"{quote(cid)} may contain only letters, digits, '_', '.', '-' "
                 "and must start with a letter or digit (it names output paths)",
             )
 
@@ -856,7 +859,7 @@ def _read_info(
         out.add(
             path,
             "key 'normal_force_N'",
-            f"must be a positive number (the brake's normal force in N), got {_shown(force)}",
+            f"must be a positive number (the brake's normal force in N), got {quote(force)}",
         )
 
     temp = data.get("temperature_C")
@@ -866,17 +869,17 @@ def _read_info(
                 path,
                 "key 'temperature_C'",
                 f"must be a pair [low, high] of numbers in degC "
-                f"(write [20, 20] for a single value), got {_shown(temp)}",
+                f"(write [20, 20] for a single value), got {quote(temp)}",
             )
         elif temp[0] > temp[1]:
             out.add(
                 path,
                 "key 'temperature_C'",
-                f"low {_g(temp[0])} > high {_g(temp[1])}; expected [low, high] with low <= high",
+                f"low {g6(temp[0])} > high {g6(temp[1])}; expected [low, high] with low <= high",
             )
         elif temp[0] <= -273.15:
             out.add(
-                path, "key 'temperature_C'", f"{_shown(temp)} is below absolute zero; expected degC"
+                path, "key 'temperature_C'", f"{quote(temp)} is below absolute zero; expected degC"
             )
 
     lub = data.get("lubricant")
@@ -885,7 +888,7 @@ def _read_info(
             path,
             "key 'lubricant'",
             f"must be a non-empty string (e.g. 'ondina oil 68', or "
-            f"'none' for a dry contact), got {_shown(lub)}",
+            f"'none' for a dry contact), got {quote(lub)}",
         )
 
     known = data.get("known")
@@ -916,7 +919,7 @@ def _read_info(
 def _check_known(path: Path, known: Any, out: _Collector) -> None:
     names = ", ".join(UNITS)
     if not isinstance(known, dict):
-        got = _shown(known) if known is None else f"{type(known).__name__} {_shown(known)}"
+        got = quote(known) if known is None else f"{type(known).__name__} {quote(known)}"
         out.add(
             path,
             "key 'known'",
@@ -925,13 +928,13 @@ def _check_known(path: Path, known: Any, out: _Collector) -> None:
         )
         return
     for key, value in known.items():
-        where = f"key 'known.{_cut(str(key))}'"
+        where = f"key 'known.{cut(str(key))}'"
         if key not in UNITS:
-            out.add(path, where, f"unknown parameter {_shown(key)}; expected one of: {names}")
+            out.add(path, where, f"unknown parameter {quote(key)}; expected one of: {names}")
         elif not _is_number(value):
-            out.add(path, where, f"must be a finite number in {UNITS[key]}, got {_shown(value)}")
+            out.add(path, where, f"must be a finite number in {UNITS[key]}, got {quote(value)}")
         elif key in _POSITIVE and value <= 0:
-            out.add(path, where, f"must be > 0 [{UNITS[key]}], got {_shown(value)}")
+            out.add(path, where, f"must be > 0 [{UNITS[key]}], got {quote(value)}")
     if not any(k in UNITS and k not in _SCALE_FREE for k in known):
         out.add(
             path,
@@ -939,7 +942,7 @@ def _check_known(path: Path, known: Any, out: _Collector) -> None:
             "must fix at least one parameter that carries the torque "
             "scale (e.g. k_m [N m/V] from the motor's datasheet): from motion data alone, "
             "torques and inertias are identifiable only up to one common factor; got "
-            f"{_shown(known)}",
+            f"{quote(known)}",
         )
 
 
@@ -964,17 +967,17 @@ def _normalise_file(entry: str) -> tuple[str | None, str | None]:
     if not entry:
         return None, "file is empty; expected the log's name, e.g. run01.csv.gz"
     if "\\" in entry:
-        return None, f"file {_shown(entry)} contains '\\'; use '/' to separate folders"
+        return None, f"file {quote(entry)} contains '\\'; use '/' to separate folders"
     p = PurePosixPath(entry)
     if p.is_absolute() or ".." in p.parts:
         return (
             None,
-            f"file {_shown(entry)} must be a path inside the condition folder (no '/' at "
+            f"file {quote(entry)} must be a path inside the condition folder (no '/' at "
             "the start, no '..')",
         )
     norm = p.as_posix()
     if not _is_log_name(norm):
-        return None, f"file {_shown(entry)} must end in .csv or .csv.gz"
+        return None, f"file {quote(entry)} must end in .csv or .csv.gz"
     if norm == MANIFEST_FILE:
         return None, f"file must not be {MANIFEST_FILE} itself"
     return norm, None
@@ -1011,7 +1014,7 @@ def _read_manifest(
         out.add(
             path,
             f"line {reader.line_num}",
-            f"cannot be read as CSV ({_cut(str(err), 200)}); expected one run per line, "
+            f"cannot be read as CSV ({cut(str(err), 200)}); expected one run per line, "
             "fields separated by ','",
         )
         return None
@@ -1070,7 +1073,7 @@ def _read_manifest(
             out.add(
                 path,
                 where,
-                f"duplicate run id {_shown(run_id)} (already used in row "
+                f"duplicate run id {quote(run_id)} (already used in row "
                 f"{seen_run[run_id]}); run ids must be unique",
             )
         else:
@@ -1082,7 +1085,7 @@ def _read_manifest(
             out.add(
                 path,
                 where,
-                f"duplicate file {_shown(file)} (already listed in row "
+                f"duplicate file {quote(file)} (already listed in row "
                 f"{seen_file[file]}); each log belongs to one run",
             )
             file = None
@@ -1092,11 +1095,11 @@ def _read_manifest(
             out.add(
                 path,
                 where,
-                f"unknown purpose {_shown(purpose)}; expected one of {', '.join(PURPOSES)}",
+                f"unknown purpose {quote(purpose)}; expected one of {', '.join(PURPOSES)}",
             )
         if start not in STARTS:
             out.add(
-                path, where, f"unknown start {_shown(start)}; expected one of {', '.join(STARTS)}"
+                path, where, f"unknown start {quote(start)}; expected one of {', '.join(STARTS)}"
             )
         u_c: float | None = None
         if purpose == "steady_state":
@@ -1113,26 +1116,26 @@ def _read_manifest(
                     out.add(
                         path,
                         where,
-                        f"u_c {_shown(rec['u_c'])} is not a number; expected the "
+                        f"u_c {quote(rec['u_c'])} is not a number; expected the "
                         "final constant voltage in V",
                     )
                 else:
                     if not math.isfinite(u_c):
                         out.add(
-                            path, where, f"u_c is {_shown(rec['u_c'])}; expected a finite voltage"
+                            path, where, f"u_c is {quote(rec['u_c'])}; expected a finite voltage"
                         )
                     elif not u_lo <= u_c <= u_hi:
                         out.add(
                             path,
                             where,
-                            f"u_c = {_g(u_c)} V is outside the amplifier's "
-                            f"range u_range = [{_g(u_lo)}, {_g(u_hi)}] V",
+                            f"u_c = {g6(u_c)} V is outside the amplifier's "
+                            f"range u_range = [{g6(u_lo)}, {g6(u_hi)}] V",
                         )
         elif purpose == "identification" and rec["u_c"]:
             out.add(
                 path,
                 where,
-                f"identification run with u_c = {_shown(rec['u_c'])}; leave u_c "
+                f"identification run with u_c = {quote(rec['u_c'])}; leave u_c "
                 "empty for identification runs (their voltage varies)",
             )
         started_at = rec.get("started_at") or None
@@ -1143,7 +1146,7 @@ def _read_manifest(
                 out.add(
                     path,
                     where,
-                    f"started_at {_shown(started_at)} is not an ISO 8601 time; "
+                    f"started_at {quote(started_at)} is not an ISO 8601 time; "
                     "expected e.g. 2006-03-14T10:22:05 (or leave it empty)",
                 )
             else:
@@ -1162,7 +1165,7 @@ def _read_manifest(
                         out.add(
                             path,
                             where,
-                            f"started_at {_cut(started_at)} is earlier than in row "
+                            f"started_at {cut(started_at)} is earlier than in row "
                             f"{previous_time[0]}; rows must be in the order in which the "
                             "runs were recorded",
                         )
@@ -1226,7 +1229,7 @@ def _parser_problem(err: Exception, shown: str, gz: bool, out: _Collector) -> No
             "separated by ',' in every line (a decimal comma? write numbers with '.')",
         )
         return
-    out.add(shown, None, f"cannot be read as CSV{' (gzip)' if gz else ''}: {_cut(text, 200)}")
+    out.add(shown, None, f"cannot be read as CSV{' (gzip)' if gz else ''}: {cut(text, 200)}")
 
 
 def _numeric_columns(
@@ -1276,7 +1279,7 @@ def _numeric_columns(
             if idx:
                 rows = [int(k) + 1 for k in idx]
                 idx5 = idx[:_MAX_LISTED]
-                labels = None if kind == "empty cell" else [_shown(cells.iloc[k]) for k in idx5]
+                labels = None if kind == "empty cell" else [quote(cells.iloc[k]) for k in idx5]
                 out.add(
                     shown,
                     f"column {c!r}",
@@ -1302,7 +1305,7 @@ def _check_log(
         out.add(
             shown,
             "header",
-            f"cannot be read as CSV ({_cut(str(err), 200)}); expected a header "
+            f"cannot be read as CSV ({cut(str(err), 200)}); expected a header "
             f"{','.join(LOG_COLUMNS)}",
         )
         return None
@@ -1325,7 +1328,7 @@ def _check_log(
              for n, k in Counter(names).items() if k > 1 and n}
     if twice:
         listed = "; ".join(
-            f"{_cut(n)!r} at columns {', '.join(map(str, cols[:_MAX_LISTED]))}"
+            f"{cut(n)!r} at columns {', '.join(map(str, cols[:_MAX_LISTED]))}"
             for n, cols in list(twice.items())[:_MAX_LISTED]
         )
         out.add(
@@ -1372,7 +1375,7 @@ def _looks_numeric(text: str) -> bool:
 
 def _at(t: FloatArray, k: int) -> str:
     """Location of sample k (0-based): 1-based data row and its t value."""
-    return f"row {k + 1} (t={_g(t[k])} s)"
+    return f"row {k + 1} (t={g6(t[k])} s)"
 
 
 def _check_arrays(
@@ -1392,7 +1395,7 @@ def _check_arrays(
         if bad.size:
             increasing = False
             rows = [int(k) + 2 for k in bad]
-            labels = [f"t={_g(t[k + 1])} after {_g(t[k])}" for k in bad[:_MAX_LISTED]]
+            labels = [f"t={g6(t[k + 1])} after {g6(t[k])}" for k in bad[:_MAX_LISTED]]
             out.add(
                 shown,
                 "column 't'",
@@ -1405,20 +1408,20 @@ def _check_arrays(
             out.add(
                 shown,
                 None,
-                f"lasts only {_g(duration)} s (t = {_g(t[0])} .. {_g(t[-1])}); "
-                f"expected at least min_duration_s = {_g(s.min_duration_s)} s",
+                f"lasts only {g6(duration)} s (t = {g6(t[0])} .. {g6(t[-1])}); "
+                f"expected at least min_duration_s = {g6(s.min_duration_s)} s",
             )
         median = float(np.median(dt))
         gaps = np.flatnonzero(dt > s.gap_factor * median)
         if gaps.size:
             rows = [int(k) + 2 for k in gaps]
-            labels = [f"{_g(dt[k])} s after t={_g(t[k])}" for k in gaps[:_MAX_LISTED]]
+            labels = [f"{g6(dt[k])} s after t={g6(t[k])}" for k in gaps[:_MAX_LISTED]]
             out.add(
                 shown,
                 "column 't'",
                 f"{gaps.size} gap{'s' if gaps.size > 1 else ''} in the "
-                f"sampling at {_rows_text(rows, labels)}; the median interval is {_g(median)} "
-                f"s and intervals longer than gap_factor = {_g(s.gap_factor)} times it are "
+                f"sampling at {_rows_text(rows, labels)}; the median interval is {g6(median)} "
+                f"s and intervals longer than gap_factor = {g6(s.gap_factor)} times it are "
                 "gaps; expected a log without lost samples (split it into runs)",
             )
     u_lo, u_hi = s.u_range
@@ -1428,9 +1431,9 @@ def _check_arrays(
             shown,
             "column 'u'",
             f"{outside.size} sample{'s' if outside.size > 1 else ''} "
-            f"outside the amplifier's range u_range = [{_g(u_lo)}, {_g(u_hi)}] V, first at "
-            f"{_at(t, int(outside[0]))} (u = {_g(u[outside[0]])} V); observed u in "
-            f"[{_g(u.min())}, {_g(u.max())}] V",
+            f"outside the amplifier's range u_range = [{g6(u_lo)}, {g6(u_hi)}] V, first at "
+            f"{_at(t, int(outside[0]))} (u = {g6(u[outside[0]])} V); observed u in "
+            f"[{g6(u.min())}, {g6(u.max())}] V",
         )
     if increasing and n >= 2:
         for name in ("theta_u", "theta_l"):
@@ -1457,8 +1460,8 @@ def _check_direction(a: Mapping[str, FloatArray], shown: str, row: _Row, out: _C
             out.add(
                 shown,
                 f"column {name!r}",
-                f"{name} turns by {_g(net, signed=True)} rad over the run, against the sign "
-                f"of u_c = {_g(row.u_c)} V; expected a positive u to turn both discs in the "
+                f"{name} turns by {g6(net, signed=True)} rad over the run, against the sign "
+                f"of u_c = {g6(row.u_c)} V; expected a positive u to turn both discs in the "
                 "positive direction (flip the sign of this encoder's angle)",
             )
 
@@ -1475,10 +1478,10 @@ def _check_manifest_agreement(
     if abs(u_final - u_c) > tol:
         out.add(
             shown,
-            f"last {pct} (t >= {_g(t_tail)} s)",
+            f"last {pct} (t >= {g6(t_tail)} s)",
             f"final voltage (median of u) is "
-            f"{_g(u_final)} V but {MANIFEST_FILE} row {row.row} gives u_c = {_g(u_c)} V; "
-            f"expected agreement within u_c_tolerance = {_g(tol)} V",
+            f"{g6(u_final)} V but {MANIFEST_FILE} row {row.row} gives u_c = {g6(u_c)} V; "
+            f"expected agreement within u_c_tolerance = {g6(tol)} V",
         )
         return
     # A running median over _SPIN_UP_MEDIAN samples keeps noise on a measured u from passing
@@ -1492,7 +1495,7 @@ def _check_manifest_agreement(
             shown,
             "column 'u'",
             f"{MANIFEST_FILE} row {row.row} says start = spun_up but u "
-            f"never exceeds |u_c| = {_g(abs(u_c))} V (+ {_g(tol)} V); expected the log to "
+            f"never exceeds |u_c| = {g6(abs(u_c))} V (+ {g6(tol)} V); expected the log to "
             "hold its own spin-up (a high voltage, then the step to u_c), or start = rest",
         )
     elif row.start == "rest" and above_idx.size:
@@ -1501,8 +1504,8 @@ def _check_manifest_agreement(
             shown,
             "column 'u'",
             f"{MANIFEST_FILE} row {row.row} says start = rest but u "
-            f"exceeds |u_c| = {_g(abs(u_c))} V in {above_idx.size} samples (t = {_g(t[k0])} "
-            f".. {_g(t[k1])} s, up to {_g(float(np.max(np.abs(u))))} V), which looks like a "
+            f"exceeds |u_c| = {g6(abs(u_c))} V in {above_idx.size} samples (t = {g6(t[k0])} "
+            f".. {g6(t[k1])} s, up to {g6(float(np.max(np.abs(u))))} V), which looks like a "
             "spin-up; expected start = spun_up for such a run",
         )
 
@@ -1550,7 +1553,7 @@ def _angle_problems(
         return [
             (
                 _at(t, k + 1),
-                f"{name} jumps by {_g(d[k], signed=True)} rad from the previous sample"
+                f"{name} jumps by {g6(d[k], signed=True)} rad from the previous sample"
                 f"{_jump_hint(float(d[k]))}{more}; {expected}",
             )
         ]
@@ -1565,15 +1568,15 @@ def _angle_problems(
         return [
             (
                 _at(t, k + 1),
-                f"{name} stays within [{_g(lo)}, {_g(hi)}] rad and jumps by "
-                f"{_g(d[k], signed=True)} rad from the previous sample ({big.size} such "
+                f"{name} stays within [{g6(lo)}, {g6(hi)}] rad and jumps by "
+                f"{g6(d[k], signed=True)} rad from the previous sample ({big.size} such "
                 f"jumps): it looks wrapped to one turn; {expected}",
             )
         ]
 
     quantum = _degree_quantum(theta) if s.check_degree_quantum else None
     degree_hint = (
-        f"; its increments are multiples of {_g(quantum[0])} = 360/{quantum[1]}, the step of a "
+        f"; its increments are multiples of {g6(quantum[0])} = 360/{quantum[1]}, the step of a "
         f"{quantum[1]} counts/rev encoder in degrees"
         if quantum
         else ""
@@ -1593,10 +1596,10 @@ def _angle_problems(
         return [
             (
                 _at(t, int(i[top])),
-                f"{name} implies a speed of {_g(v)} rad/s (over "
-                f"{_g(float(t[j[top]] - t[i[top]]))} s), beyond omega_max_plausible = "
-                f"{_g(s.omega_max_plausible)} rad/s; if the angles are in degrees that is "
-                f"{_g(math.radians(v))} rad/s: convert them with numpy.deg2rad"
+                f"{name} implies a speed of {g6(v)} rad/s (over "
+                f"{g6(float(t[j[top]] - t[i[top]]))} s), beyond omega_max_plausible = "
+                f"{g6(s.omega_max_plausible)} rad/s; if the angles are in degrees that is "
+                f"{g6(math.radians(v))} rad/s: convert them with numpy.deg2rad"
                 f"{degree_hint}; expected angles in rad",
             )
         ]
@@ -1606,10 +1609,10 @@ def _angle_problems(
             (
                 f"column {name!r}",
                 f"{name} looks like degrees: its increments are multiples "
-                f"of {_g(q)} = 360/{n_deg}, the step of a {n_deg} counts/rev encoder in degrees "
-                f"(in rad it would be 2 pi/{_g(n_rad)}, not a whole number of counts); convert "
+                f"of {g6(q)} = 360/{n_deg}, the step of a {n_deg} counts/rev encoder in degrees "
+                f"(in rad it would be 2 pi/{g6(n_rad)}, not a whole number of counts); convert "
                 "with numpy.deg2rad, or set check_degree_quantum: false if the encoder really "
-                f"has {_g(n_rad)} counts per revolution in rad; expected angles in rad",
+                f"has {g6(n_rad)} counts per revolution in rad; expected angles in rad",
             )
         ]
     return []
@@ -1619,26 +1622,25 @@ def _degree_quantum(theta: FloatArray) -> tuple[float, int, float] | None:
     """``(q, 360/q, 2 pi/q)`` when ``theta`` is cleanly quantised with a degree-like quantum.
 
     The quantum ``q`` is the smallest non-zero increment (above float-formatting noise),
-    refined by least squares over all increments; the rule needs every increment to be a whole
-    multiple of it within ``_QUANTUM_TOLERANCE`` (else the signal is not recognisably encoder
-    counts, e.g. written with too few digits, and the rule stays silent). The tight tolerance
-    also keeps a signal that never moves by less than m counts per sample from passing m counts
-    off as the quantum unless m > 1/_QUANTUM_TOLERANCE, i.e. more than half a turn per sample
-    (already rejected as a jump) for encoders up to 4000 counts/rev. Then ``360/q``
-    to be a whole number N >= 4 and ``2 pi/q`` not to be one, both judged with a tolerance that
-    grows with the uncertainty of ``q``.
+    refined by least squares over all increments (:func:`stickslip.signals.encoder_quantum`);
+    the rule needs every increment to be a whole multiple of it within ``_QUANTUM_TOLERANCE``
+    (else the signal is not recognisably encoder counts, e.g. written with too few digits, and
+    the rule stays silent), and at least 10 of them. The tight tolerance also keeps a signal
+    that never moves by less than m counts per sample from passing m counts off as the quantum
+    unless m > 1/_QUANTUM_TOLERANCE, i.e. more than half a turn per sample (already rejected as
+    a jump) for encoders up to 4000 counts/rev. Then ``360/q`` to be a whole number N >= 4 and
+    ``2 pi/q`` not to be one, both judged with a tolerance that grows with the uncertainty of
+    ``q``.
     """
-    d = np.abs(np.diff(theta))
-    scale = max(float(np.max(np.abs(theta))), 1.0)
-    nz = d[d > 1e-9 * scale]
+    nz = increments(theta)
     if nz.size < 10:
         return None
-    q0 = float(nz.min())
-    ratio = nz / q0
-    counts = np.rint(ratio)
-    if np.max(np.abs(ratio - counts)) > _QUANTUM_TOLERANCE:
+    found = encoder_quantum(nz, tolerance=_QUANTUM_TOLERANCE, share=1.0, max_divisor=1,
+                            refine=math.inf)
+    if found is None:
         return None
-    q = float(nz.sum() / counts.sum())
+    q = found
+    counts = np.rint(nz / float(nz.min()))
     residual = nz - counts * q
     rel = float(np.sqrt(np.sum(residual**2))) / float(counts.sum()) / q + 1e-12
     n_deg, n_rad = 360.0 / q, _TWO_PI / q
@@ -1715,7 +1717,7 @@ def load_condition(
                 out.add(
                     shown,
                     None,
-                    f"listed in {MANIFEST_FILE} row {r.row} (run {_shown(r.run)}) but {what}; "
+                    f"listed in {MANIFEST_FILE} row {r.row} (run {quote(r.run)}) but {what}; "
                     + fix.replace("the file", "the log"),
                 )
                 continue

@@ -66,6 +66,7 @@ from scipy.signal import lfilter
 
 from .logs import ConditionInfo, Run, write_condition
 from .model import NOMINAL, ExtendedStribeck, Parameters, parameter_set
+from .signals import quantise
 from .simulate import State, VoltageSchedule, simulate
 
 FloatArray = npt.NDArray[np.float64]
@@ -191,11 +192,6 @@ def _seed_for(seed: int, condition_id: str) -> np.random.Generator:
     return np.random.default_rng([int(seed), zlib.crc32(condition_id.encode())])
 
 
-def _encoder(theta: FloatArray, counts: int, phase: float) -> FloatArray:
-    q = 2.0 * np.pi / counts
-    return q * np.floor(theta / q + phase)
-
-
 def _schedule_plan(protocol: Protocol) -> list[dict[str, Any]]:
     """The runs of one condition as (name, purpose, start, voltage steps, duration)."""
     plan: list[dict[str, Any]] = []
@@ -243,7 +239,7 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
         n = int(round(item["duration"] / dt)) + 1
         t = np.arange(n) * dt
         commanded = VoltageSchedule.steps(item["times"], item["values"])(t)
-        commanded = np.clip(np.round(commanded / q_u) * q_u, lo, hi)  # DAC, amplifier limits
+        commanded = np.clip(quantise(commanded, q_u), lo, hi)  # DAC, amplifier limits
         applied = commanded + sensing.u_noise_V * rng.standard_normal(n)
         if spec.effect.name == "motor_lag":
             applied = _first_order_lag(applied, dt, spec.effect.strength)
@@ -255,8 +251,8 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
         run = Run(
             run=item["run"], file=f"{item['run']}.csv.gz", purpose=item["purpose"],
             start=item["start"], t=t, u=commanded,
-            theta_u=_encoder(res.theta_u, sensing.counts_per_rev_upper, phases[0]),
-            theta_l=_encoder(res.theta_l, sensing.counts_per_rev_lower, phases[1]),
+            theta_u=quantise(res.theta_u, 2.0 * np.pi / sensing.counts_per_rev_upper, phases[0]),
+            theta_l=quantise(res.theta_l, 2.0 * np.pi / sensing.counts_per_rev_lower, phases[1]),
             u_c=item["u_c"],
             started_at=clock.isoformat(timespec="seconds") if sensing.log_started_at else None,
         )

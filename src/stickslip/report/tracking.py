@@ -88,7 +88,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..logs import Problem, _cut, _shown
+from ..logs import Problem, cut, quote
 from ..results import failure_of
 
 #: Columns of the summary before the parameters, and after them.
@@ -132,7 +132,7 @@ class ConditionResults:
     discrepancy: Mapping[str, Any] | None = None
 
 
-def number_text(value: Any) -> str:
+def g6(value: Any) -> str:
     """A cell of the summary: a number with 10 significant digits, ``""`` for absent."""
     if value is None:
         return ""
@@ -176,8 +176,8 @@ def summary_row(name: str, results: ConditionResults) -> dict[str, str]:
     info = record["info"]
     low, high = info["temperature_C"]
     row = {"data_checksum": str(record["checksum"]), "condition": name,
-           "normal_force_N": number_text(info["normal_force_N"]),
-           "temperature_low_C": number_text(low), "temperature_high_C": number_text(high)}
+           "normal_force_N": g6(info["normal_force_N"]),
+           "temperature_low_C": g6(low), "temperature_high_C": g6(high)}
     failures: dict[str, str] = {}
     docs = {}
     for kind in ("params", "thresholds", "points", "experiment", "discrepancy"):
@@ -192,18 +192,18 @@ def summary_row(name: str, results: ConditionResults) -> dict[str, str]:
     for key, entry in results.params.get("parameters", {}).items():
         if isinstance(entry, Mapping) and entry.get("ci95") is not None:
             ci_low, ci_high = entry["ci95"]
-            row[key] = number_text(entry["value"])
-            row[f"{key}_ci95_low"] = number_text(ci_low)
-            row[f"{key}_ci95_high"] = number_text(ci_high)
+            row[key] = g6(entry["value"])
+            row[f"{key}_ci95_low"] = g6(ci_low)
+            row[f"{key}_ci95_high"] = g6(ci_high)
     nov = results.experiment.get("no_vibration_above") or {}
     row.update({
-        "u_E_V": number_text(_value(results.thresholds, "u_E", "value")),
-        "u_h1_V": number_text(_value(results.thresholds, "u_h1", "value")),
-        "u_h2_V": number_text(_value(results.thresholds, "u_h2", "value")),
-        "E_model_V": number_text(_value(results.points, "E", "u_c")),
-        "E_experiment_V": number_text(nov.get("value")),
-        "E_experiment_low_V": number_text(nov.get("lower_bound")),
-        "E_experiment_high_V": number_text(nov.get("upper_bound")),
+        "u_E_V": g6(_value(results.thresholds, "u_E", "value")),
+        "u_h1_V": g6(_value(results.thresholds, "u_h1", "value")),
+        "u_h2_V": g6(_value(results.thresholds, "u_h2", "value")),
+        "E_model_V": g6(_value(results.points, "E", "u_c")),
+        "E_experiment_V": g6(nov.get("value")),
+        "E_experiment_low_V": g6(nov.get("lower_bound")),
+        "E_experiment_high_V": g6(nov.get("upper_bound")),
         "verdict": verdict_text(results.discrepancy or None,
                                 f"results/conditions/{name}/discrepancy.json"),
         "failures": VERDICT_SEPARATOR.join(f"{k}: {v}" for k, v in failures.items()),
@@ -341,7 +341,7 @@ def read_history(path: str | Path) -> pd.DataFrame:
         header = next(reader, [])
         if tuple(header) != HISTORY_COLUMNS:
             raise fail("line 1", f"not a summary history: expected the columns "
-                       f"{','.join(HISTORY_COLUMNS)}, found {_cut(','.join(header))}")
+                       f"{','.join(HISTORY_COLUMNS)}, found {cut(','.join(header))}")
         for record in reader:
             if not record:
                 continue  # a blank line
@@ -349,13 +349,13 @@ def read_history(path: str | Path) -> pd.DataFrame:
                 bad.append((reader.line_num, f"has {len(record)} fields, expected "
                             f"{len(HISTORY_COLUMNS)} ({','.join(HISTORY_COLUMNS)})"))
             elif not re.fullmatch(r"[1-9][0-9]*", record[0]):
-                bad.append((reader.line_num, f"entry {_shown(record[0])} is not a whole "
+                bad.append((reader.line_num, f"entry {quote(record[0])} is not a whole "
                             "number >= 1"))
             else:
                 records.append(record)
     except csv.Error as err:
         raise fail(f"line {reader.line_num}",
-                   f"is not CSV ({_cut(str(err), 200)}): the file is damaged") from None
+                   f"is not CSV ({cut(str(err), 200)}): the file is damaged") from None
     if bad:
         line, what = bad[0]
         more = f" ({len(bad)} such lines in all)" if len(bad) > 1 else ""

@@ -1,4 +1,5 @@
-"""Which parameters the data determine, and what is held where they do not.
+"""Which parameters the data determine, and what is held where they do not (identification's
+stages 1 and 2 use it; the held parameters are :class:`Undetermined`).
 
 A least-squares fit always returns numbers, also for parameters that no equation constrains:
 ``numpy.linalg.lstsq`` then splits a combination it does know between them (runs in one
@@ -35,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .model import NOMINAL
+from ..model import NOMINAL
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -56,6 +57,16 @@ DEFAULTS: dict[str, tuple[float, str]] = {
     "delta_sl": (NOMINAL.delta_sl, "default: Table 1's Stribeck shape (immaterial without a "
                  "Stribeck drop)"),
 }
+
+
+@dataclass(frozen=True, slots=True)
+class Undetermined:
+    """A parameter the data do not determine: held at ``value`` (``held_at`` says where the
+    value comes from, :func:`held_value`), for ``reason``."""
+
+    value: float
+    held_at: str
+    reason: str
 
 
 @dataclass(frozen=True, slots=True)

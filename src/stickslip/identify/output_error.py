@@ -1,0 +1,355 @@
+"""Stage 2 of the identification: the output error by multiple shooting
+(:mod:`stickslip.identify`, item 2).
+
+The model is simulated exactly (:mod:`stickslip.simulate`) over short :class:`Segment` s that
+start from measured states (:func:`make_segments`, :func:`simulate_segment`); the residuals are
+the simulated minus the measured angles of both discs in encoder counts, minimised by
+Levenberg-Marquardt over the model parameters and each segment's initial-state corrections
+(:func:`fit_output_error`), started from stage 1's estimates.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from .. import simulate as _sim
+from ..model import NOMINAL
+from ..signals import intervals, sample_interval
+from .equation_error import EquationErrorFit, ParameterLayout
+from .identifiability import null_directions
+from .prepare import Prepared
+from .results import IdentificationResult, flagged_result
+from .settings import FIT_NAMES, LOWER_BOUNDS, UPPER_BOUNDS, IdentificationSettings
+
+log = logging.getLogger(__name__)
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """A stretch of one run simulated from its measured initial state."""
+
+    condition: int
+    run: str
+    i0: int
+    i1: int
+    t_eval: FloatArray
+    theta_u: FloatArray
+    theta_l: FloatArray
+    y0: FloatArray  # alpha, omega_u, omega_l, theta_u, W_motor, W_diss
+    lower_at_rest: bool
+    upper_at_rest: bool
+    u_times: FloatArray
+    u_values: FloatArray
+
+
+def make_segments(prepared: Sequence[Prepared], cond_index: Mapping[str, int],
+                  settings: IdentificationSettings) -> list[Segment]:
+    """One segment per lower-disc slip phase (from just before break-away into the next stick)
+    and ``horizon_s`` windows in long slip-only stretches; at most ``max_segments_per_run``
+    per run, spread evenly."""
+    out = []
+    for r in prepared:
+        dt = sample_interval(r.t)
+        pre = int(round(settings.pre_break_s / dt))
+        horizon = int(round(settings.horizon_s / dt))
+        spans = []
+        sticks = intervals(r.rest_l)
+        for k, (s0, s1) in enumerate(sticks):
+            if s1 >= len(r.t) - 2:
+                continue
+            start = max(s0, s1 - pre)
+            nxt = sticks[k + 1][0] if k + 1 < len(sticks) else len(r.t) - 1
+            end = min(len(r.t) - 1, nxt + pre)
+            if end - start > 10:
+                spans.append((start, end))
+        for g0, g1 in intervals(~r.rest_l):
+            a = g0 + 5
+            while a + horizon < g1 - 5:
+                spans.append((a, a + horizon))
+                a += 2 * horizon
+        spans.sort()
+        if len(spans) > settings.max_segments_per_run:
+            pick = np.linspace(0, len(spans) - 1, settings.max_segments_per_run).round()
+            spans = [spans[int(i)] for i in np.unique(pick)]
+        for i0, i1 in spans:
+            sl = slice(i0, i1 + 1, settings.decimate)
+            t_eval = r.t[sl].copy()
+            if t_eval[-1] != r.t[i1]:
+                t_eval = np.append(t_eval, r.t[i1])
+                th_u = np.append(r.theta_u[sl], r.theta_u[i1])
+                th_l = np.append(r.theta_l[sl], r.theta_l[i1])
+            else:
+                th_u, th_l = r.theta_u[sl].copy(), r.theta_l[sl].copy()
+            lower_rest = bool(r.rest_l[i0])
+            upper_rest = bool(r.rest_u[i0])
+            y0 = np.array([r.alpha[i0], 0.0 if upper_rest else r.omega_u[i0],
+                           0.0 if lower_rest else r.omega_l[i0], r.theta_u[i0], 0.0, 0.0])
+            k = np.searchsorted(r.u_times, r.t[i0], side="right") - 1
+            u_times = np.concatenate([[r.t[i0]], r.u_times[k + 1:]])
+            u_values = np.concatenate([[r.u_values[k]], r.u_values[k + 1:]])
+            keep = u_times <= r.t[i1]
+            out.append(Segment(cond_index[r.condition], r.run, i0, i1, t_eval, th_u, th_l, y0,
+                               lower_rest, upper_rest, u_times[keep], u_values[keep]))
+    return out
+
+
+_KINDS = np.array([0, 1], dtype=np.int64)
+_ZOFF = np.array([4, 4], dtype=np.int64)
+_NZ = np.array([0, 0], dtype=np.int64)
+
+
+def _mode(at_rest: bool, omega: float, T_req: float, lo: float, hi: float) -> int:
+    if not at_rest and omega != 0.0:
+        return 1 if omega > 0 else -1
+    return 1 if T_req > hi else (-1 if T_req < lo else 0)
+
+
+def simulate_segment(seg: Segment, v: Mapping[str, float], rtol: float,
+                     correction: Sequence[float] = (0.0, 0.0, 0.0)) -> FloatArray:
+    """Simulated ``[theta_u, theta_l]`` at the segment's samples (shape (n, 2)), from the
+    measured initial state plus ``correction`` of ``(alpha, omega_u, omega_l)``."""
+    mech = np.array([v["J_u"], v["J_A"], v["k_theta"], v["k_m"], v.get("c_theta", 0.0)])
+    fparams = np.array([[v["T_su"], v["dT_su"], v["b_u"], v["db_u"], 0.0],
+                        [v["T_sl"], v["T_cl"], v["omega_sl"], v["delta_sl"], v["b_l"]]])
+    y0 = seg.y0.copy()
+    y0[:3] += correction
+    u0 = seg.u_values[0]
+    coupling = v["k_theta"] * y0[0]
+    lim_u = (-(v["T_su"] - v["dT_su"]), v["T_su"] + v["dT_su"])
+    modes = np.array([
+        _mode(seg.upper_at_rest, y0[1], v["k_m"] * u0 + coupling, *lim_u),
+        _mode(seg.lower_at_rest, y0[2], -coupling, -v["T_sl"], v["T_sl"]),
+    ], dtype=np.int64)
+    # Steepest Stribeck slope, bounded by (T_sl - T_cl) delta_sl / omega_sl.
+    stribeck = abs(v["T_sl"] - v["T_cl"]) * v["delta_sl"] / v["omega_sl"]
+    max_step = _sim.max_step_from_rates(v["J_u"], v["J_A"], v["k_theta"],
+                                        v["b_u"] + abs(v["db_u"]), v["b_l"] + stribeck)
+    if modes[0] == 0:
+        y0[1] = 0.0
+    if modes[1] == 0:
+        y0[2] = 0.0
+    out = _sim._integrate(y0, modes, _KINDS, fparams, _ZOFF, _NZ, mech, seg.u_times,
+                          seg.u_values, float(seg.t_eval[0]), float(seg.t_eval[-1]),
+                          seg.t_eval, rtol, rtol * 1e-3, max_step, 2_000_000, 4096)
+    y = out[1]
+    return np.column_stack([y[:, 3], y[:, 3] + y[:, 0]])
+
+
+
+def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
+                     cond_index: Mapping[str, int], known: Sequence[Mapping[str, float]],
+                     ee: EquationErrorFit, settings: IdentificationSettings
+                     ) -> IdentificationResult:
+    """Stage 2 over the conditions ``names`` fitted together, from stage 1's ``ee`` (its held
+    parameters stay held); standard errors from the Jacobian (each segment's corrections
+    eliminated) and a block bootstrap over segments, the larger reported."""
+    nc = len(names)
+    # Held parameters (not determined by the data) are fixed like known ones.
+    fixed = [{**known[c], **{n: h.value for n, h in ee.held[c].items()}} for c in range(nc)]
+    segments = make_segments(prepared, cond_index, settings)
+    free = [[n for n in FIT_NAMES if n not in fixed[c]] for c in range(nc)]
+    all_free = sorted({n for f in free for n in f}, key=FIT_NAMES.index)
+    lay = ParameterLayout(all_free, [n for n in settings.shared if n in all_free], nc)
+    n_g = lay.size
+    # The upper disc is fitted as its forward and backward levels, T_cu(0+) = T_su + dT_su,
+    # T_cu(0-) = T_su - dT_su (and b_u +- db_u): both must be >= 0 (simple bounds), and data in
+    # one direction leave the other one visibly undetermined instead of hiding it in a clamp.
+    # `to_physical` maps this internal vector to the paper's parameters (linear).
+    to_physical = np.eye(n_g)
+    lb = np.array([LOWER_BOUNDS[name] for name, _ in lay.labels])
+    ub = np.array([UPPER_BOUNDS.get(name, np.inf) for name, _ in lay.labels])
+    for level, asym in (("T_su", "dT_su"), ("b_u", "db_u")):
+        pairs = {(lay.index[(level, c)], lay.index[(asym, c)]) for c in range(nc)
+                 if (level, c) in lay.index and (asym, c) in lay.index}
+        for kp, km in pairs:  # internal: kp = forward level, km = backward level
+            to_physical[kp, [kp, km]] = 0.5
+            to_physical[km, [kp, km]] = 0.5, -0.5
+            lb[km] = 0.0
+    g0_phys = np.zeros(n_g)
+    for (name, c), k in lay.index.items():
+        g0_phys[k] = ee.values[c][name]
+    g0 = np.clip(np.linalg.solve(to_physical, g0_phys), lb, ub)
+    q = [next((r.quantum_u, r.quantum_l) for r in prepared if r.condition == n) for n in names]
+
+    def values_of(g, c):
+        phys = to_physical @ g
+        v = dict(fixed[c])
+        for name in all_free:
+            if name not in fixed[c]:
+                v[name] = float(phys[lay.index[(name, c)]])
+        for name in FIT_NAMES:
+            v.setdefault(name, getattr(NOMINAL, name))
+        return v
+
+    # Multiple shooting: each segment's initial state is free too, started at the measured one
+    # (quantised angles put the measured alpha up to two counts off, which shifts the simulated
+    # break-away by milliseconds and the whole slip phase with it): corrections of alpha
+    # [counts], omega_u and, where the lower disc slips at the start, omega_l [rad/s].
+    n_d = [2 if seg.lower_at_rest else 3 for seg in segments]
+    d = [np.zeros(k) for k in n_d]
+
+    def seg_residual(i, vals, di):
+        seg = segments[i]
+        qu, ql = q[seg.condition]
+        corr = (di[0] * ql, di[1], di[2] if di.size > 2 else 0.0)
+        sim = simulate_segment(seg, vals[seg.condition], settings.rtol, corr)
+        out = np.concatenate([(sim[1:, 0] - seg.theta_u[1:]) / qu,
+                              (sim[1:, 1] - seg.theta_l[1:]) / ql])
+        return np.nan_to_num(out, nan=1e6, posinf=1e6, neginf=-1e6)
+
+    def all_residuals(g, d):
+        vals = [values_of(g, c) for c in range(nc)]
+        return [seg_residual(i, vals, d[i]) for i in range(len(segments))]
+
+    # Columns of g that move together in one finite-difference pass: a parameter's copies in
+    # different conditions touch disjoint segments.
+    passes = {}
+    for (name, _c), k in lay.index.items():
+        passes.setdefault(name, set()).add(k)
+    by_cond = [[i for i, sg in enumerate(segments) if sg.condition == c] for c in range(nc)]
+
+    def jacobians(g, d, r):
+        A = [np.zeros((ri.size, n_g)) for ri in r]
+        B = [np.zeros((ri.size, k)) for ri, k in zip(r, n_d, strict=True)]
+        for name, cols in passes.items():
+            gp = g.copy()
+            steps = {}
+            for k in cols:
+                h = 1e-5 * max(abs(g[k]), 1e-3)
+                gp[k] += h
+                steps[k] = h
+            vals = [values_of(gp, c) for c in range(nc)]
+            for k in cols:
+                conds = [c for c in range(nc) if lay.index.get((name, c)) == k]
+                for c in conds:
+                    for i in by_cond[c]:
+                        A[i][:, k] = (seg_residual(i, vals, d[i]) - r[i]) / steps[k]
+        vals = [values_of(g, c) for c in range(nc)]
+        for j in range(3):
+            for i in range(len(segments)):
+                if j < n_d[i]:
+                    dp = d[i].copy()
+                    h = 1e-5
+                    dp[j] += h
+                    B[i][:, j] = (seg_residual(i, vals, dp) - r[i]) / h
+        return A, B
+
+    def cost(r):
+        return 0.5 * sum(float(ri @ ri) for ri in r)
+
+    log.info("output error: %d segments, %d model parameters, Levenberg-Marquardt",
+             len(segments), n_g)
+    g = g0.copy()
+    r = all_residuals(g, d)
+    c0 = cost(r)
+    lam = 1e-3
+    n_iter = 0
+    message = "maximum number of iterations reached"
+    for n_iter in range(1, 41):
+        A, B = jacobians(g, d, r)
+        H_gg = sum(Ai.T @ Ai for Ai in A)
+        b_g = sum(Ai.T @ ri for Ai, ri in zip(A, r, strict=True))
+        improved = False
+        while lam < 1e10:
+            S = H_gg + lam * np.diag(np.diag(H_gg) + 1e-12)
+            s_vec = b_g.copy()
+            parts = []
+            for Ai, Bi, ri in zip(A, B, r, strict=True):
+                BtB = Bi.T @ Bi
+                M_inv = np.linalg.pinv(BtB + lam * np.diag(np.diag(BtB) + 1e-12))
+                AtB = Ai.T @ Bi
+                S -= AtB @ M_inv @ AtB.T
+                s_vec -= AtB @ M_inv @ (Bi.T @ ri)
+                parts.append((M_inv, Bi.T @ ri, AtB))
+            dg = -np.linalg.lstsq(S, s_vec, rcond=None)[0]
+            g_new = np.clip(g + dg, lb, ub)
+            dg = g_new - g
+            d_new = [di - M_inv @ (btr + AtB.T @ dg)
+                     for di, (M_inv, btr, AtB) in zip(d, parts, strict=True)]
+            r_new = all_residuals(g_new, d_new)
+            c_new = cost(r_new)
+            if c_new < cost(r):
+                improved = True
+                rel = (cost(r) - c_new) / max(cost(r), 1e-300)
+                g, d, r = g_new, d_new, r_new
+                lam = max(lam / 3.0, 1e-9)
+                break
+            lam *= 4.0
+        log.info("output error: iteration %d, cost %.6g (start %.6g), lambda %.1e", n_iter,
+                 cost(r), c0, lam)
+        if not improved:
+            message = "no further decrease of the cost"
+            break
+        if rel < 1e-7 or np.all(np.abs(dg) <= 1e-7 * np.maximum(np.abs(g), 1e-6)):
+            message = "converged (relative cost decrease or step below tolerance)"
+            break
+
+    log.info("output error: %s after %d iterations; standard errors (Jacobian, %d bootstrap "
+             "replicates)", message, n_iter, settings.bootstrap)
+    # Standard errors: each segment's initial-state corrections are eliminated (Schur
+    # complement), leaving its contribution S_i, g_i to the normal equations of the model
+    # parameters.
+    A, B = jacobians(g, d, r)
+    n_res = sum(ri.size for ri in r)
+    s2 = 2.0 * cost(r) / max(1, n_res - n_g - sum(n_d))
+    S_i, g_i = [], []
+    for Ai, Bi, ri in zip(A, B, r, strict=True):
+        BtB_inv = np.linalg.pinv(Bi.T @ Bi)
+        AtB = Ai.T @ Bi
+        S_i.append(Ai.T @ Ai - AtB @ BtB_inv @ AtB.T)
+        g_i.append(Ai.T @ ri - AtB @ BtB_inv @ (Bi.T @ ri))
+    S_i, g_i = np.array(S_i), np.array(g_i)
+    # After the fit: directions the shooting equations do not determine either.
+    w, Q = np.linalg.eigh(0.5 * (S_i.sum(axis=0) + S_i.sum(axis=0).T))
+    undetermined = null_directions(np.sqrt(np.clip(w, 0.0, None))[:, None] * Q.T, lay.labels)
+    cov = to_physical @ (s2 * np.linalg.pinv(S_i.sum(axis=0))) @ to_physical.T
+    se_jac = np.sqrt(np.clip(np.diag(cov), 0, None))
+    # Block bootstrap over segments (one per slip phase: cycles), stratified by condition and
+    # by the upper disc's direction: each replicate resamples whole segments and takes one
+    # Gauss-Newton step from the optimum on them. (Resampling whole runs, or segments across
+    # directions, would leave some replicates without the few segments that determine a
+    # parameter, e.g. the negative staircase for the upper disc's asymmetry: their step is a
+    # pseudo-inverse's guess, and one such replicate inflates the spread of all.)
+    rng = np.random.default_rng(settings.seed)
+    strata: dict[tuple[int, float], list[int]] = {}
+    for i, seg in enumerate(segments):
+        direction = float(np.sign(seg.theta_u[-1] - seg.theta_u[0]))
+        strata.setdefault((seg.condition, direction), []).append(i)
+    reps = []
+    for _ in range(settings.bootstrap):
+        pick = np.concatenate([rng.choice(group, size=len(group))
+                               for group in strata.values()])
+        reps.append(to_physical @ (g - np.linalg.lstsq(S_i[pick].sum(axis=0),
+                                                       g_i[pick].sum(axis=0), rcond=None)[0]))
+    se_boot = np.std(np.array(reps), axis=0, ddof=1) if reps else np.full(n_g, np.nan)
+    dd = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
+    corr_all = cov / np.outer(dd, dd)
+    values, ses, corrs, stats = [], [], [], []
+    for c in range(nc):
+        values.append({n: v for n, v in values_of(g, c).items() if n in FIT_NAMES})
+        ses.append({n: {"jacobian": float(se_jac[lay.index[(n, c)]]),
+                        "bootstrap": float(se_boot[lay.index[(n, c)]])} for n in free[c]})
+        idx = [lay.index[(n, c)] for n in free[c]]
+        corrs.append(pd.DataFrame(corr_all[np.ix_(idx, idx)], index=free[c], columns=free[c]))
+        mine = [r[i] for i in by_cond[c]]
+        upper = np.concatenate([ri[: ri.size // 2] for ri in mine])
+        lower = np.concatenate([ri[ri.size // 2:] for ri in mine])
+        stats.append({
+            "stage": "output_error", "segments": len(by_cond[c]),
+            "residuals": int(upper.size + lower.size),
+            "rms_theta_u_counts": float(np.sqrt(np.mean(upper**2))),
+            "rms_theta_l_counts": float(np.sqrt(np.mean(lower**2))),
+            "optimizer": message, "iterations": n_iter,
+            "equation_error_rms_upper": ee.rms_upper, "equation_error_rms_lower": ee.rms_lower,
+            "equation_error_windows": ee.n_windows_upper + ee.n_windows_lower,
+        })
+    return flagged_result(names, values, ses, corrs, stats, settings, known, ee,
+                   undetermined)
+
