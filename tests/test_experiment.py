@@ -26,32 +26,40 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from stickslip import experiment
 from stickslip.experiment import (
-    COLUMNS,
+    TIMESERIES_COLUMNS,
+    ConditionExperiment,
     ExperimentSettings,
     analyse_condition,
     analyse_run,
     choose_timeseries,
-    encoder_step,
     experiment_table,
     last_change_index,
-    plot_diagram,
-    plot_periods,
-    plot_timeseries,
     read_table,
-    report_section,
-    rest_mask,
+    read_timeseries,
     summarise,
-    velocity_resolution,
+    timeseries_table,
     write_outputs,
 )
 from stickslip.logs import Condition, ConditionInfo, Run
 from stickslip.model import NOMINAL
 from stickslip.report import Section
+from stickslip.report import experiment as report_experiment
+from stickslip.report.experiment import (
+    experiment_section,
+    plot_diagram,
+    plot_periods,
+    plot_timeseries,
+)
+from stickslip.report.style import save_figure
+from stickslip.results import EXPERIMENT_COLUMNS
 from stickslip.rig import ConditionSpec, Effect, Protocol, Sensing, record_condition
+from stickslip.signals import angle_step, rest_mask, velocity_resolution
 from stickslip.simulate import State, VoltageSchedule, simulate
 from stickslip.thresholds import equilibrium_branch, jacobian
+
+#: Relative error of a number written with six significant digits (``%.6g``: the result files).
+SIX_DIGITS = 5e-6 * (1 + 1e-9)
 
 INFO = ConditionInfo(id="exp", normal_force_N=20.5, temperature_C=(25.0, 30.0),
                      lubricant="ondina oil 68", known={"k_m": NOMINAL.k_m})
@@ -141,7 +149,7 @@ def check_against_truth(runs: list[Run], sensing: Sensing, spec=SPEC) -> pd.Data
     q = 2 * np.pi / sensing.counts_per_rev_lower
     # One set-up, one pair of encoders: their steps from all runs (as analyse_condition does),
     # so that a run in which the lower disc never moves still has its resolution.
-    steps = (encoder_step([r.theta_l for r in runs]), encoder_step([r.theta_u for r in runs]))
+    steps = (angle_step([r.theta_l for r in runs]), angle_step([r.theta_u for r in runs]))
     rows = []
     for run in steady(runs):
         st = analyse_run(run, angle_steps=steps)
@@ -221,7 +229,7 @@ def test_condition_summary_finds_the_boundary_and_the_coexistence(nominal_runs, 
     condition = Condition(INFO, tuple(nominal_runs))
     result = analyse_condition(condition)
     table = result.table
-    assert list(table.columns) == list(COLUMNS)
+    assert list(table.columns) == list(EXPERIMENT_COLUMNS)
     assert len(table) == 2 * len(VOLTAGES) and table["settled"].all()
     for u, (rest, spun) in EXPECTED.items():
         rows = table[table["u_c"] == u].set_index("start")["regime"]
@@ -239,16 +247,33 @@ def test_condition_summary_finds_the_boundary_and_the_coexistence(nominal_runs, 
     stuck = table[(table["u_c"] == 0.05) & (table["start"] == "rest")].iloc[0]
     assert stuck["angle_step"] == pytest.approx(2 * np.pi / 2000, rel=1e-4)
 
-    figures = {name: tmp_path / f"{name}.png" for name in ("diagram", "period", "timeseries")}
-    write_outputs(result, tmp_path / "experiment.csv", tmp_path / "summary.json", figures)
+    write_outputs(result, tmp_path / "experiment.csv", tmp_path / "summary.json",
+                  tmp_path / "timeseries.csv")
     back = read_table(tmp_path / "experiment.csv")
     assert back["settled"].dtype == bool and list(back["regime"]) == list(table["regime"])
     assert json.loads((tmp_path / "summary.json").read_text()) == json.loads(
         json.dumps(summary))
-    assert all(p.stat().st_size > 10_000 for p in figures.values())
     assert choose_timeseries(table, summary) == [1.0, 2.4, 3.8, 4.5]
+    # The traces of Fig. 13: the analysed part of the last run at each voltage and start.
+    traces = read_timeseries(tmp_path / "timeseries.csv")
+    assert list(traces.columns) == list(TIMESERIES_COLUMNS)
+    for (u, start), shown in traces.groupby(["u_c", "start"], sort=False):
+        st = [s for s in result.states if s.u_c == u and s.start == start][-1]
+        assert set(shown["run"]) == {st.run}
+        assert np.allclose(shown["t"], st.t, rtol=SIX_DIGITS, atol=0)
+        assert np.allclose(shown["omega_l"], st.omega_l, rtol=SIX_DIGITS, atol=0)
+        assert (shown["rest_l"].to_numpy() == st.rest_l).all()
+    assert sorted(set(traces["u_c"])) == [1.0, 2.4, 3.8, 4.5]
 
-    section = report_section({"exp": {"table": back, "summary": summary, "figures": figures}})
+    # The figures and the section, from the result files only.
+    figures = {name: tmp_path / f"{name}.png" for name in ("diagram", "period", "timeseries")}
+    back_summary = json.loads((tmp_path / "summary.json").read_text())
+    save_figure(plot_diagram(back, back_summary), figures["diagram"])
+    save_figure(plot_periods(back, back_summary), figures["period"])
+    save_figure(plot_timeseries(back, traces), figures["timeseries"])
+    assert all(p.stat().st_size > 10_000 for p in figures.values())
+    section = experiment_section({"exp": {"table": back, "summary": back_summary,
+                                          "figures": figures}})
     assert isinstance(section, Section) and section.anchor == "experiment"
     html = "\n".join(section.subsections[0].blocks)
     assert html.count("data:image/png;base64,") == 3
@@ -337,7 +362,7 @@ def test_continuous_angles_get_an_equivalent_quantiser():
     run = Run(run="c", file="c.csv", purpose="steady_state", start="spun_up", t=t,
               u=schedule(t), theta_u=res.theta_u + 2e-4 * rng.standard_normal(t.size),
               theta_l=res.theta_l + 2e-4 * rng.standard_normal(t.size), u_c=1.0)
-    q, quantised = encoder_step(run.theta_l)
+    q, quantised = angle_step(run.theta_l)
     assert not quantised and q == pytest.approx(np.sqrt(12) * 2e-4, rel=0.3)
     st = analyse_run(run)
     assert st.regime == "stick_slip", st.settle_reason
@@ -345,26 +370,32 @@ def test_continuous_angles_get_an_equivalent_quantiser():
 
 
 # -- building blocks ------------------------------------------------------------------------------
-def test_encoder_step_and_rest_mask():
+def test_angle_step_and_rest_mask():
     q = 2 * np.pi / 1000
     rng = np.random.default_rng(2)
     theta = q * np.floor(np.cumsum(rng.uniform(0, 3, 500)) + 0.3)
-    assert encoder_step(np.round(theta, 6)) == (pytest.approx(q, rel=1e-4), True)
+    assert angle_step(np.round(theta, 6)) == (pytest.approx(q, rel=1e-4), True)
     fast = q * np.floor(np.cumsum(rng.uniform(5.0, 9.0, 500)))  # never a single count per sample
-    assert encoder_step(fast)[0] == pytest.approx(q, rel=1e-4)
+    assert angle_step(fast)[0] == pytest.approx(q, rel=1e-4)
     still = np.r_[np.zeros(50), q * (np.arange(50) % 2), q * np.arange(1, 51)]
     mask = rest_mask(still, 11, 1.5 * q)
     assert mask[:100].all() and not mask[-30:].any()  # one-count dither is rest, motion is not
 
 
 def test_figures_are_figures(nominal_runs):
-    states = [analyse_run(r) for r in steady(nominal_runs)[4:8]]
+    states = tuple(analyse_run(r) for r in steady(nominal_runs)[4:8])
     table = experiment_table(states)
     summary = summarise(table)
+    traces = timeseries_table(ConditionExperiment("exp", states, table, summary), [2.4, 3.8])
     for fig in (plot_diagram(table, summary), plot_periods(table, summary),
-                plot_timeseries(states, [2.4, 3.8])):
+                plot_timeseries(table, traces)):
         assert isinstance(fig, Figure)
-    assert len(plot_timeseries(states, [2.4, 3.8]).axes) == 4
+    assert len(plot_timeseries(table, traces).axes) == 4
+    # A voltage without runs is a row of the figure that says so.
+    none = timeseries_table(ConditionExperiment("exp", states, table, summary), [9.0])
+    assert list(none["run"]) == ["", ""]
+    fig = plot_timeseries(table, none)
+    assert [t.get_text() for ax in fig.axes for t in ax.texts] == ["no run", "no run"]
 
 
 def test_settings_are_checked():
@@ -483,7 +514,7 @@ def test_summary_counts_the_extrapolated_runs_behind_its_brackets():
     assert (coex["runs"], coex["extrapolated_runs"]) == (6, 3)
     assert summary["extrapolated_runs"] == 3
     # ... and the report says so.
-    assert "3 of 6 runs behind it extrapolated" in experiment._boundary_text(nov)
+    assert "3 of 6 runs behind it extrapolated" in report_experiment._boundary_text(nov)
 
 
 def test_one_stick_slip_cycle_that_ends_in_its_starting_state_is_the_limit_cycle(nominal_runs):

@@ -70,8 +70,15 @@ PARAMETER_SET_RULES = {
     "continue_variant",
     "build_model_section",
 }
+#: Per condition, figures drawn from finished results (stickslip.report): rerun exactly when
+#: the job whose results they draw does (:data:`DRAWN_FROM`), never for a change of the science
+#: alone.
+FIGURE_RULES = {"plot_experiment", "plot_friction_fit"}
+DRAWN_FROM = {"plot_experiment": "analyse_steady_states",
+              "plot_friction_fit": "write_identified_model"}
 #: A class may name a rule of a stage not (yet) in the workflow; only the workflow's rules count.
-CLASSES = (DATA_RULES, JOINT_RULES, IDENTIFIED_RULES, REPORT_RULES, PARAMETER_SET_RULES)
+CLASSES = (DATA_RULES, JOINT_RULES, IDENTIFIED_RULES, REPORT_RULES, PARAMETER_SET_RULES,
+           FIGURE_RULES)
 
 
 @pytest.fixture(scope="module")
@@ -92,12 +99,14 @@ def expected_after_data_change(changed: set[str], conditions: set[str], rules: s
                                ) -> set[str]:
     """The jobs of the workflow's ``rules`` that must run when the data of the conditions
     ``changed`` (new or edited) are different and the workflow holds ``conditions``."""
-    return (
+    jobs = (
         {job(rule, c) for rule in DATA_RULES & rules for c in changed}
         | (JOINT_RULES & rules)
         | {job(rule, c) for rule in IDENTIFIED_RULES & rules for c in conditions}
         | (REPORT_RULES & rules)
     )
+    return jobs | {job(rule, c) for rule in FIGURE_RULES & rules for c in conditions
+                   if job(DRAWN_FROM[rule], c) in jobs}
 
 
 def assert_jobs(jobs: dict[str, str], expected: set[str]) -> None:
@@ -198,10 +207,12 @@ def test_edited_run_file_reruns_only_what_depends_on_it(e2e_run, workflow_rules,
     folder.unlink()
     shutil.copytree(REPO / "data" / "raw" / SMALL_CONDITION, folder, copy_function=shutil.copy2)
     assert dry_run(workdir) == {}
-    # A second condition whose own data jobs are done: they must not rerun for the edit.
+    # A second condition whose own data jobs (and their figures) are done: they must not rerun
+    # for the edit.
     add_condition(workdir)
-    assert run_targets(workdir, f"results/conditions/{NEW_CONDITION}/experiment.csv") == {
-        job(rule, NEW_CONDITION) for rule in DATA_RULES
+    figure = f"results/conditions/{NEW_CONDITION}/figures/experiment_diagram.png"
+    assert run_targets(workdir, figure) == {
+        job(rule, NEW_CONDITION) for rule in DATA_RULES | {"plot_experiment"}
     }
 
     # The edit: the last sample of one steady-state run dropped.

@@ -1,5 +1,5 @@
 # Experiment stage ([experiment]): the experimental bifurcation diagram from the steady-state
-# logs (the paper's Section 5.1 procedure).
+# logs (the paper's Section 5.1 procedure), its figures drawn from the result files, its section.
 
 REPORT_SECTIONS.append("experiment")
 
@@ -12,6 +12,30 @@ rule analyse_steady_states:
     output:
         table="results/conditions/{condition}/experiment.csv",
         summary="results/conditions/{condition}/experiment_summary.json",
+        timeseries="results/conditions/{condition}/experiment_timeseries.csv",
+    log:
+        "logs/conditions/{condition}/analyse_steady_states.log",
+    benchmark:
+        "benchmarks/out/analyse_steady_states/{condition}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        folder=condition_folder,
+        loader=loader_settings(),
+        settings=config["experiment"],
+    script:
+        "../scripts/analyse_steady_states.py"
+
+
+rule plot_experiment:
+    input:
+        table="results/conditions/{condition}/experiment.csv",
+        summary="results/conditions/{condition}/experiment_summary.json",
+        timeseries="results/conditions/{condition}/experiment_timeseries.csv",
+        sources=script_sources("plot_experiment"),
+    output:
         diagram=report(
             "results/conditions/{condition}/figures/experiment_diagram.png",
             caption="../report/experiment_diagram.rst",
@@ -34,19 +58,13 @@ rule analyse_steady_states:
             labels={"condition": "{condition}", "figure": "time series"},
         ),
     log:
-        "logs/conditions/{condition}/analyse_steady_states.log",
-    benchmark:
-        "benchmarks/out/analyse_steady_states/{condition}.tsv"
+        "logs/conditions/{condition}/plot_experiment.log",
     threads: 1
     resources:
-        mem_mb=2000,
-        runtime=10,
-    params:
-        folder=condition_folder,
-        loader=loader_settings(),
-        settings=config["experiment"],
+        mem_mb=1000,
+        runtime=5,
     script:
-        "../scripts/analyse_steady_states.py"
+        "../scripts/plot_experiment.py"
 
 
 rule build_experiment_section:

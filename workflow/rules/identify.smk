@@ -40,7 +40,6 @@ rule write_identified_model:
         params="results/conditions/{condition}/params.json",
         friction_fit="results/conditions/{condition}/friction_fit.csv",
         thresholds="results/conditions/{condition}/thresholds.json",
-        figure="results/conditions/{condition}/figures/friction_fit.png",
     log:
         "logs/conditions/{condition}/write_identified_model.log",
     threads: 1
@@ -51,6 +50,23 @@ rule write_identified_model:
         identify_log=IDENTIFY_LOG,
     script:
         "../scripts/write_identified_model.py"
+
+
+rule plot_friction_fit:
+    input:
+        params="results/conditions/{condition}/params.json",
+        friction_fit="results/conditions/{condition}/friction_fit.csv",
+        sources=script_sources("plot_friction_fit"),
+    output:
+        figure="results/conditions/{condition}/figures/friction_fit.png",
+    log:
+        "logs/conditions/{condition}/plot_friction_fit.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/plot_friction_fit.py"
 
 
 rule build_identification_section:

@@ -1,7 +1,8 @@
 # `snakemake` is defined by Snakemake's script preamble.
 # ruff: noqa: F821
 """The experimental bifurcation diagram of one condition (Section 5.1) -> experiment.csv,
-experiment_summary.json and the figures (cf. Figs. 12a, 12b, 13)."""
+experiment_summary.json and the traces of the runs Fig. 13 shows, experiment_timeseries.csv
+(the figures: plot_experiment)."""
 
 import logging
 
@@ -17,8 +18,7 @@ def main():
     condition = load_condition(snakemake.params.folder, snakemake.params.loader)
     result = analyse_condition(condition, ExperimentSettings.from_mapping(options))
     out = snakemake.output
-    figures = {"diagram": out.diagram, "period": out.period, "timeseries": out.timeseries}
-    write_outputs(result, out.table, out.summary, figures,
+    write_outputs(result, out.table, out.summary, out.timeseries,
                   timeseries_u_c=options["timeseries_u_c"],
                   timeseries_count=options["timeseries_count"])
     summary = result.summary

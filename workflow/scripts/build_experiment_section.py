@@ -7,8 +7,9 @@ import json
 import logging
 from pathlib import Path
 
-from stickslip.experiment import read_table, report_section
+from stickslip.experiment import read_table
 from stickslip.report import with_failures
+from stickslip.report.experiment import experiment_section
 from stickslip.workflow import setup_logging, split_failed
 
 setup_logging(snakemake.log[0])
@@ -25,7 +26,7 @@ for table, summary, *figures in zip(inp.tables, inp.summaries, inp.diagrams, inp
         "table": read_table(table), "summary": record,
         "figures": dict(zip(("diagram", "period", "timeseries"), figures, strict=True)),
     }
-section = with_failures(report_section(experiments), failed, "experiment")
+section = with_failures(experiment_section(experiments), failed, "experiment")
 section.to_json(snakemake.output.section)
 logging.info("wrote %s (%d conditions, %d failed)", snakemake.output.section, len(experiments),
              len(failed))

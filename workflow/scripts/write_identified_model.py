@@ -1,7 +1,8 @@
 # `snakemake` is defined by Snakemake's script preamble.
 # ruff: noqa: F821
-"""One condition's identified model -> params.json, friction_fit.csv, thresholds.json, figure.
-A condition that could not be identified gets status placeholders saying why."""
+"""One condition's identified model -> params.json, friction_fit.csv, thresholds.json (its
+figure: plot_friction_fit). A condition that could not be identified gets status placeholders
+saying why."""
 
 import json
 from pathlib import Path
@@ -9,8 +10,6 @@ from pathlib import Path
 import pandas as pd
 
 from stickslip.model import Parameters
-from stickslip.report.friction import plot_friction_fit
-from stickslip.report.style import save_figure
 from stickslip.thresholds import compute_thresholds
 from stickslip.workflow import (
     failure_of,
@@ -33,7 +32,6 @@ def main():
     samples.to_csv(snakemake.output.friction_fit, index=False)
     thresholds = compute_thresholds(params).to_dict()
     Path(snakemake.output.thresholds).write_text(json.dumps(thresholds, indent=1) + "\n")
-    save_figure(plot_friction_fit(samples, params), snakemake.output.figure)
 
 
 failed = failure_of(document)

@@ -9,6 +9,8 @@ The science subpackages compute and write result files (JSON, CSV; documented in
 - one module per section: :mod:`~stickslip.report.data` ("Measured data"),
   :mod:`~stickslip.report.model` ("Model and thresholds"),
   :mod:`~stickslip.report.identification` ("Identified models"),
+  :mod:`~stickslip.report.experiment` ("Experimental bifurcation diagrams", with its figures,
+  cf. Figs. 12-13),
   :mod:`~stickslip.report.summary` (summary, comparison of the conditions, provenance);
 - figures: :mod:`~stickslip.report.friction` (friction laws);
 - :mod:`~stickslip.report.tracking` -- ``results/summary.csv``, its history, provenance.
