@@ -79,8 +79,9 @@ of a decaying oscillation is extrapolated from its envelope (the third item).
   oscillation stopped) nor with a partial cycle outside the tolerances. The transient ends at the
   start of the first of these cycles; at least ``min_cycles`` are needed. A short record may
   hold a single stick-slip cycle after a stick phase (a long period; a spin-up whose first cycle
-  differs): it is the limit cycle when it ends in the state it starts from (:func:`_stick_reset`),
-  i.e. at its two rising half-way crossings, both right after a stick, the string's twist
+  differs): it is the limit cycle when it ends in the state it starts from
+  (:func:`~stickslip.experiment.hypotheses.stick_reset_hypothesis`), i.e. at its two rising
+  half-way crossings, both right after a stick, the string's twist
   ``theta_l - theta_u`` agrees within ``tolerance_factor`` times its resolution (half the two
   encoder steps plus the relative speed times the crossing's time resolution), ``omega_u``
   within ``tolerance_factor`` times the upper disc's velocity resolution and ``omega_l`` within

@@ -79,7 +79,7 @@ def _bracket(low: float | None, high: float | None) -> float | None:
 
 
 def summarise(table: pd.DataFrame, condition: str = "") -> dict[str, Any]:
-    """The condition's derived quantities (module docstring, step 9), from its table.
+    """The condition's derived quantities (procedure, step 9), from its table.
 
     Returns a JSON-ready dict: the ``u_c`` grid, the regimes per voltage and start, the runs that
     did not settle, ``no_vibration_above`` and ``coexistence`` (each with ``value``, ``unit``,

@@ -99,7 +99,7 @@ def _crossing(t: FloatArray, omega: FloatArray, j: int, level: float, dw: float
 
 def find_cycles(t: FloatArray, omega: FloatArray, theta: FloatArray, rest: BoolArray,
                 amplitude: float, dw: float) -> list[Cycle]:
-    """The complete cycles of ``omega`` [rad/s] sampled at ``t`` [s] (module docstring, step 5).
+    """The complete cycles of ``omega`` [rad/s] sampled at ``t`` [s] (procedure, step 5).
 
     ``amplitude`` [rad/s] is the smallest prominence of a peak, ``dw`` [rad/s] the velocity
     resolution (for the time resolution of the crossings).

@@ -21,7 +21,7 @@ BoolArray = npt.NDArray[np.bool_]
 
 @dataclass(frozen=True, slots=True)
 class Decay:
-    """The envelope fit of the oscillation after the last stick phase (module docstring, 6).
+    """The envelope fit of the oscillation after the last stick phase (procedure, step 6).
 
     The extrema ``e_k`` at ``t_k`` (``s_k = +1`` maxima, ``-1`` minima) of the fitted part obey
     ``e_k = level + s_k (limit + a exp(-rate (t_k - end)))``; ``limit = 0`` for an equilibrium.
@@ -36,7 +36,7 @@ class Decay:
     rate, rate_se : float
         Decay rate of the amplitude towards its limit and its standard error [1/s] (negative:
         growing); near an equilibrium ``rate = -Re lambda`` of the linearisation. For an
-        equilibrium the error includes the envelope model's (module docstring).
+        equilibrium the error includes the envelope model's (procedure, step 6).
     level, level_se : float
         The velocity the oscillation converges to (mid-level of a limit cycle) and its standard
         error [rad/s] (likewise).
@@ -189,7 +189,7 @@ def _grow_tail(tk: FloatArray, ek: FloatArray, sk: FloatArray, with_limit: bool,
 
 def decay_hypothesis(t: FloatArray, omega: FloatArray, rest: BoolArray, res: Resolution,
            s: ExperimentSettings) -> Decay:
-    """The decay hypothesis (module docstring, step 6): fit the envelope of the extrema after
+    """The decay hypothesis (procedure, step 6): fit the envelope of the extrema after
     the last stick phase and classify its limit."""
     tk, ek, sk = find_extrema(t, omega, res.amplitude)
     if rest.any():

@@ -79,7 +79,7 @@ def _record_end(t: FloatArray, omega: FloatArray, end: float, period: float, top
 
 def periodic_hypothesis(cycles: Sequence[Cycle], t: FloatArray, omega: FloatArray, res: Resolution,
               s: ExperimentSettings) -> Verdict:
-    """The periodic hypothesis: trailing cycles that agree (module docstring, step 6)."""
+    """The periodic hypothesis: trailing cycles that agree (procedure, step 6)."""
     k = len(cycles)
     if k == 0:
         return Verdict(False, math.nan, f"no cycle of amplitude >= {res.amplitude:.3g} rad/s")
@@ -134,7 +134,7 @@ def stick_reset_hypothesis(cycles: Sequence[Cycle], t: FloatArray, omega: FloatA
                            omega_u: FloatArray, theta_l: FloatArray, theta_u: FloatArray,
                            rest: BoolArray, res: Resolution, dw_u: float,
                            s: ExperimentSettings) -> Verdict:
-    """One stick-slip cycle that starts and ends in the same state (module docstring, step 6).
+    """One stick-slip cycle that starts and ends in the same state (procedure, step 6).
 
     Both ends of the last complete cycle lie on rising flanks right after a stick phase; the
     state there is the string's twist ``alpha = theta_l - theta_u``, ``omega_u`` and ``omega_l``.
@@ -201,7 +201,7 @@ def _band_start(t: FloatArray, omega: FloatArray, band: float, ref: float) -> tu
 def constant_velocity_hypothesis(t: FloatArray, omega: FloatArray, rest: BoolArray,
                                  cycles: Sequence[Cycle], res: Resolution,
                                  s: ExperimentSettings) -> Verdict:
-    """The constant-velocity hypothesis (module docstring, step 6)."""
+    """The constant-velocity hypothesis (procedure, step 6)."""
     # The typical period of the oscillation seen (median: robust to a sporadic, noise-driven
     # long "cycle" at the end of a transient).
     typical = float(np.median([c.period for c in cycles])) if cycles else 0.0

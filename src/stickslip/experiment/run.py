@@ -146,13 +146,13 @@ def analyse_run(run: Run, settings: ExperimentSettings | None = None, *,
         The windows and factors of the analysis (defaults: :class:`ExperimentSettings`).
     angle_steps : ((q_l, quantised), (q_u, quantised)), optional
         The encoders' steps [rad], e.g. estimated over all runs of a condition
-        (:func:`encoder_step`); by default estimated from this run.
+        (:func:`stickslip.signals.angle_step`); by default estimated from this run.
 
     Returns
     -------
     MeasuredSteadyState
         The regime and the measured values; ``settled = False`` with an empty regime and the
-        reason when the record holds no steady state (module docstring, steps 6-8).
+        reason when the record holds no steady state (procedure, steps 6-8).
     """
     s = settings or ExperimentSettings()
     if run.u_c is None:

@@ -14,7 +14,7 @@ from typing import Any
 class ExperimentSettings:
     """Windows and multiples of the sensing resolution used by the analysis.
 
-    See the module docstring for how each is used.
+    See :mod:`stickslip.experiment` for how each is used.
 
     Attributes
     ----------
@@ -43,7 +43,7 @@ class ExperimentSettings:
     min_cycles : int
         Fewest agreeing complete cycles of a periodic steady state. Default 2: a stick phase
         resets the lower disc, so stick-slip cycles agree from the first complete one on (one
-        stick-slip cycle that ends in the state it starts from also counts; module docstring).
+        stick-slip cycle that ends in the state it starts from also counts; procedure, step 6).
     min_steady_periods : float
         A constant velocity must hold for this many periods of the oscillation seen before [-].
         Default 2.
