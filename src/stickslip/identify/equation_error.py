@@ -267,7 +267,7 @@ def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
                        *, bootstrap: int | None = None,
                        defaults: Mapping[str, float] | None = None,
                        upper_only: bool = False) -> EquationErrorFit:
-    """Stage 1 (see module docstring) over all conditions jointly.
+    """Stage 1 (:mod:`stickslip.identify`, item 1) over all conditions jointly.
 
     Parameters the weak-form equations do not determine (:mod:`stickslip.identify.identifiability`)
     are held: first the upper disc's (asymmetries without runs in both directions), then the
