@@ -432,7 +432,8 @@ def provenance_section(*, records: Sequence[Mapping[str, Any]],
     ``checksums``: per condition the files with size and SHA-256
     (:func:`stickslip.report.tracking.file_checksums`); ``config``: the resolved configuration;
     ``software``: :func:`stickslip.report.tracking.software_versions`; ``commit``:
-    :func:`stickslip.report.tracking.git_commit`; ``times``: :func:`stickslip.report.tracking.stage_times`.
+    :func:`stickslip.report.tracking.git_commit`; ``times``:
+    :func:`stickslip.report.tracking.stage_times`.
     """
     code = pd.DataFrame([{"item": "git commit", "value": commit},
                          *({"item": k, "value": v} for k, v in software.items())])
