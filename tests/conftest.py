@@ -33,8 +33,10 @@ SHIPPED_CONFIG = REPO / "config" / "config.yaml"
 SMALL_CONDITION = "F7.5N_25-30C"
 
 
-def snakemake(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run the venv's Snakemake in ``cwd``; stdout and stderr together in ``.stdout``."""
+def snakemake(*args: str, cwd: Path, timeout: float = 300, env: dict[str, str] | None = None
+              ) -> subprocess.CompletedProcess:
+    """Run the venv's Snakemake in ``cwd`` (with ``env`` added to the environment); stdout
+    and stderr together in ``.stdout``."""
     return subprocess.run(
         [sys.executable, "-m", "snakemake", *args],
         cwd=cwd,
@@ -42,7 +44,7 @@ def snakemake(*args: str, cwd: Path, timeout: float = 300) -> subprocess.Complet
         stderr=subprocess.STDOUT,
         text=True,
         timeout=timeout,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})},
     )
 
 
@@ -102,9 +104,9 @@ def parse_jobs(output: str) -> dict[str, str]:
     return jobs
 
 
-def dry_run(workdir: Path, *args: str) -> dict[str, str]:
+def dry_run(workdir: Path, *args: str, env: dict[str, str] | None = None) -> dict[str, str]:
     """Jobs a run would execute now (see :func:`parse_jobs`); fails on a Snakemake error."""
-    result = snakemake("-n", *args, cwd=workdir)
+    result = snakemake("-n", *args, cwd=workdir, env=env)
     assert result.returncode == 0, result.stdout
     jobs = parse_jobs(result.stdout)
     if not jobs:

@@ -8,14 +8,16 @@ What reruns is stated per rule in the classes below. The one non-obvious entry: 
 identification is **joint** (``identification.shared``: the upper disc, the string and the
 inertias are estimated over all conditions at once, in the single job ``identify_models``), so
 new or edited data of one condition changes every condition's identified model, and the jobs
-downstream of it (``write_identified_model``, ``continue_orbits_condition`` and its figure)
-rerun for every condition. A condition's own data jobs (ingest, steady-state analysis) and
-everything that depends on parameter sets only never rerun for another condition's data.
+downstream of it (``write_identified_model``, ``continue_orbits_condition``,
+``diagnose_discrepancy`` and their figures) rerun for every condition. A condition's own data
+jobs (ingest, steady-state analysis) and everything that depends on parameter sets only never
+rerun for another condition's data.
 
 A new rule must be put in one of the classes (``test_every_rule_is_classified``). A figure rule
-reruns with the files it draws, so it is in the class of the rule that writes them
-(``plot_bifurcation`` with ``continue_orbits``, ``plot_condition_bifurcation`` with
-``continue_orbits_condition``).
+reruns with the files it draws: a parameter set's figures are in the class of the rule that
+writes them (``plot_bifurcation`` with ``continue_orbits``), a condition's in
+:data:`FIGURE_RULES` with the rule they draw from (:data:`DRAWN_FROM`). A change of a figure's
+style reruns figures, sections and the report only (:data:`DRAWING_RULES`, test (f)).
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ JOINT_RULES = {"identify_models"}
 #: Per condition, downstream of the joint identification: rerun for every condition whenever
 #: the identification does.
 IDENTIFIED_RULES = {"write_identified_model", "continue_orbits_condition",
-                    "plot_condition_bifurcation", "diagnose_discrepancy"}
+                    "diagnose_discrepancy"}
 #: The summary table, the report's sections that take every condition's results (and the
 #: provenance, which takes every input file and section), and the report.
 REPORT_RULES = {
@@ -79,9 +81,13 @@ PARAMETER_SET_RULES = {
 #: Per condition, figures drawn from finished results (stickslip.report): rerun exactly when
 #: the job whose results they draw does (:data:`DRAWN_FROM`), never for a change of the science
 #: alone.
-FIGURE_RULES = {"plot_experiment", "plot_friction_fit"}
+FIGURE_RULES = {"plot_experiment", "plot_friction_fit", "plot_condition_bifurcation"}
 DRAWN_FROM = {"plot_experiment": "analyse_steady_states",
-              "plot_friction_fit": "write_identified_model"}
+              "plot_friction_fit": "write_identified_model",
+              "plot_condition_bifurcation": "continue_orbits_condition"}
+#: Every rule that draws a figure: with the sections and the report, the only rules a change of
+#: the figures' style (``stickslip.report.style``) may rerun.
+DRAWING_RULES = FIGURE_RULES | {"plot_friction", "plot_bifurcation", "plot_variant_bifurcation"}
 #: A class may name a rule of a stage not (yet) in the workflow; only the workflow's rules count.
 CLASSES = (DATA_RULES, JOINT_RULES, IDENTIFIED_RULES, REPORT_RULES, PARAMETER_SET_RULES,
            FIGURE_RULES)
@@ -351,3 +357,26 @@ def test_long_jobs_log_their_progress_to_the_rule_log(e2e_run):
     continuation = (logs / "model" / "nominal" / "continue_orbits.log").read_text()
     for pattern in ("INFO: branch from the Hopf point", " orbits, end: ", "map evaluations"):
         assert pattern in continuation, (pattern, continuation)
+
+
+# -- (f) a figure's style changed ----------------------------------------------------------------
+@pytest.mark.slow
+def test_style_change_reruns_only_figures_sections_and_the_report(e2e_run, workflow_rules,
+                                                                  tmp_path):
+    """The science never draws: an edit of ``stickslip.report.style`` (on a copy of the
+    package, imported through ``PYTHONPATH``) reruns every figure, the sections and the report,
+    and no job that computes. Rerun trigger ``mtime`` only: the copy's sources are other paths,
+    which the trigger ``input`` would count as a change of every job."""
+    workdir = copy_workdir(e2e_run.workdir, tmp_path / "run")
+    package = tmp_path / "src" / "stickslip"
+    shutil.copytree(REPO / "src" / "stickslip", package, copy_function=shutil.copy2,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    (package / "report" / "style.py").touch()
+    jobs = dry_run(workdir, "--rerun-triggers", "mtime",
+                   env={"PYTHONPATH": str(package.parent)})
+    rules = {name.split("[")[0] for name in jobs}
+    assert rules <= DRAWING_RULES | REPORT_RULES, {
+        name: reason for name, reason in jobs.items()
+        if name.split("[")[0] not in DRAWING_RULES | REPORT_RULES}
+    assert DRAWING_RULES & workflow_rules <= rules, sorted(DRAWING_RULES & workflow_rules - rules)
+    assert "render_report" in rules
