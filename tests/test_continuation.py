@@ -28,7 +28,11 @@ from stickslip.continuation import (
 from stickslip.model import NOMINAL
 from stickslip.report import Section
 from stickslip.report.continuation import amplitude_at, report_section
-from stickslip.report.diagrams import plot_diagram, plot_experiment_overlay, plot_overlay
+from stickslip.report.diagrams import (
+    plot_bifurcation_diagram,
+    plot_experiment_overlay,
+    plot_overlay,
+)
 from stickslip.results import (
     DIAGRAM_COLUMNS,
     DIAGRAM_UNITS,
@@ -343,7 +347,7 @@ def test_workflow_variants_from_the_config_block():
 
 def test_figures_and_report_section(variants):
     nominal = variants["nominal"]
-    fig = plot_diagram(nominal.table, nominal.points)
+    fig = plot_bifurcation_diagram(nominal.table, nominal.points)
     assert isinstance(fig, Figure) and len(fig.axes) == 3
     sets = {n: (d.table, d.points) for n, d in variants.items()}
     params = {n: d.params for n, d in variants.items()}
@@ -382,7 +386,7 @@ def test_run_continuation_resolves_specs_and_overrides(tmp_path):
                                                         "seeds": []},
                          overrides={"b_l": 0.0105})
     d.write(tmp_path)  # the figure is drawn from the files (rule plot_bifurcation)
-    fig = plot_diagram(*load_diagram(tmp_path))
+    fig = plot_bifurcation_diagram(*load_diagram(tmp_path))
     assert d.params.name == "quick" and isinstance(fig, Figure)
     assert d.points["D"]["u_c"] == pytest.approx(0.184625, abs=1e-5)
 

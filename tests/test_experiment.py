@@ -47,7 +47,7 @@ from stickslip.report import Section
 from stickslip.report import experiment as report_experiment
 from stickslip.report.experiment import (
     experiment_section,
-    plot_diagram,
+    plot_measured_diagram,
     plot_periods,
     plot_timeseries,
 )
@@ -268,7 +268,7 @@ def test_condition_summary_finds_the_boundary_and_the_coexistence(nominal_runs, 
     # The figures and the section, from the result files only.
     figures = {name: tmp_path / f"{name}.png" for name in ("diagram", "period", "timeseries")}
     back_summary = json.loads((tmp_path / "summary.json").read_text())
-    save_figure(plot_diagram(back, back_summary), figures["diagram"])
+    save_figure(plot_measured_diagram(back, back_summary), figures["diagram"])
     save_figure(plot_periods(back, back_summary), figures["period"])
     save_figure(plot_timeseries(back, traces), figures["timeseries"])
     assert all(p.stat().st_size > 10_000 for p in figures.values())
@@ -387,7 +387,7 @@ def test_figures_are_figures(nominal_runs):
     table = experiment_table(states)
     summary = summarise(table)
     traces = timeseries_table(ConditionExperiment("exp", states, table, summary), [2.4, 3.8])
-    for fig in (plot_diagram(table, summary), plot_periods(table, summary),
+    for fig in (plot_measured_diagram(table, summary), plot_periods(table, summary),
                 plot_timeseries(table, traces)):
         assert isinstance(fig, Figure)
     assert len(plot_timeseries(table, traces).axes) == 4

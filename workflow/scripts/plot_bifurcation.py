@@ -7,7 +7,7 @@ import logging
 from pathlib import Path
 
 from stickslip.continuation import load_diagram
-from stickslip.report.diagrams import plot_diagram
+from stickslip.report.diagrams import plot_bifurcation_diagram
 from stickslip.report.style import save_figure
 from stickslip.workflow import run_condition_job, setup_logging
 
@@ -19,7 +19,7 @@ condition = dict(snakemake.wildcards.items()).get("condition")
 
 def main():
     table, points = load_diagram(Path(inp.points).parent)
-    save_figure(plot_diagram(table, points), out.figure)
+    save_figure(plot_bifurcation_diagram(table, points), out.figure)
     logging.info("wrote %s", out.figure)
 
 

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from stickslip.experiment import read_table, read_timeseries
-from stickslip.report.experiment import plot_diagram, plot_periods, plot_timeseries
+from stickslip.report.experiment import plot_measured_diagram, plot_periods, plot_timeseries
 from stickslip.report.style import save_figure
 from stickslip.workflow import run_condition_job, setup_logging
 
@@ -19,8 +19,8 @@ inp, out, name = snakemake.input, snakemake.output, snakemake.wildcards.conditio
 def main():
     table, summary = read_table(inp.table), json.loads(Path(inp.summary).read_text())
     title = f"condition {name}"
-    save_figure(plot_diagram(table, summary, "Measured bifurcation diagram (cf. Fig. 12a), "
-                             + title), out.diagram)
+    save_figure(plot_measured_diagram(table, summary, "Measured bifurcation diagram "
+                                      f"(cf. Fig. 12a), {title}"), out.diagram)
     save_figure(plot_periods(table, summary, "Period of the limit cycles (cf. Fig. 12b), "
                              + title), out.period)
     save_figure(plot_timeseries(table, read_timeseries(inp.timeseries), "Measured lower-disc "

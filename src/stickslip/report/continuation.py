@@ -8,7 +8,7 @@ Its input is read by :func:`stickslip.continuation.load_diagram` (``continuation
   diagram, points and branches, the friction variants overlaid (Figs. 10-11) with the
   quantities whose ordering Section 4.3 discusses, per condition the identified model's diagram
   with the experimental one (Fig. 12);
-- its tables: :func:`summary_table`, :func:`points_table`, :func:`branches_table`,
+- its tables: :func:`diagram_summary_table`, :func:`points_table`, :func:`branches_table`,
   :func:`variants_table` (with :func:`amplitude_at` and :func:`same_order`).
 """
 
@@ -27,7 +27,7 @@ from ..model import Parameters
 from ..results import KIND_PERIODIC
 from .diagrams import (
     diagram_branches,
-    plot_diagram,
+    plot_bifurcation_diagram,
     plot_experiment_overlay,
     plot_overlay,
     stability_runs,
@@ -69,7 +69,7 @@ def branches_table(table: pd.DataFrame, points: Mapping[str, Any]) -> pd.DataFra
     return pd.DataFrame(rows)
 
 
-def summary_table(diagrams: Mapping[str, tuple[pd.DataFrame, Mapping[str, Any]]]
+def diagram_summary_table(diagrams: Mapping[str, tuple[pd.DataFrame, Mapping[str, Any]]]
                   ) -> pd.DataFrame:
     """One row per set: the voltages of A-E, the check of B and C against the criterion
     (10)-(11) of :mod:`stickslip.thresholds`, u_g2, cost (map evaluations)."""
@@ -167,7 +167,7 @@ def report_section(
             "event-driven flow, which include the saltation at every mode switch). Stable "
             "branches solid, unstable dashed."
         ),
-        html_table(summary_table({**diagrams, **variants}),
+        html_table(diagram_summary_table({**diagrams, **variants}),
                    caption="Labelled points of Fig. 9 per parameter set: A = u_E (eq. 7), B "
                    "and C Hopf points (checked against u_h1, u_h2 of criterion (10)-(11)), D "
                    "and E the lowest and highest fold of the periodic orbits; u_g2 (eq. 17) "
@@ -225,7 +225,7 @@ def report_section(
                                    "and the experimental one (x: constant velocity, o: max and "
                                    "min of vibrations), cf. Fig. 12.", alt=f"Fig. 12, {cond}"))
         else:
-            sub.append(figure_html(plot_diagram(table, pts), alt=f"diagram, {cond}"))
+            sub.append(figure_html(plot_bifurcation_diagram(table, pts), alt=f"diagram, {cond}"))
         sub.append(html_table(points_table(pts), caption="Labelled points",
                               float_format="{:.7g}"))
         subsections.append(Section(title=f"Condition: {cond}", blocks=tuple(sub),

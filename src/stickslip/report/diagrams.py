@@ -2,8 +2,8 @@
 ``continuation.csv`` and ``points.json`` of a diagram (:func:`stickslip.continuation.load_diagram`)
 and, for Fig. 12, ``experiment.csv``.
 
-- :func:`plot_diagram` -- Fig. 9 for one parameter set (the ``bifurcation.png`` of a parameter
-  set, a friction variant or a condition's identified model);
+- :func:`plot_bifurcation_diagram` -- Fig. 9 for one parameter set (the ``bifurcation.png`` of a
+  parameter set, a friction variant or a condition's identified model);
 - :func:`plot_overlay` -- Figs. 10-11: the friction at the lower disc and the diagrams of
   several sets overlaid (the friction variants; the comparison of the conditions);
 - :func:`plot_experiment_overlay` -- Fig. 12: a model's diagram with the experimental one.
@@ -118,7 +118,8 @@ def _zoom_window(points: Mapping[str, Any]) -> tuple[float, float] | None:
     return lo - pad, hi + pad
 
 
-def plot_diagram(table: pd.DataFrame, points: Mapping[str, Any], title: str = "") -> Figure:
+def plot_bifurcation_diagram(table: pd.DataFrame, points: Mapping[str, Any], title: str = ""
+                             ) -> Figure:
     """Fig. 9 of the paper for one parameter set: (a) the bifurcation diagram, max and min of
     ``omega_l`` over each orbit and ``omega_eq`` of the equilibria against ``u_c`` (stable
     solid, unstable dashed, points A-E marked); (b) its part around A, B and D (the paper's

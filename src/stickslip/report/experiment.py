@@ -18,7 +18,7 @@ from ..results import STARTS, VIBRATING
 from .html import Section, details, figure_html, html_table, paragraph, slug
 from .style import COLORS, label, new_figure, style
 
-__all__ = ["START_COLORS", "START_LABELS", "experiment_section", "plot_diagram",
+__all__ = ["START_COLORS", "START_LABELS", "experiment_section", "plot_measured_diagram",
            "plot_periods", "plot_timeseries"]
 
 #: One colour and one name per start of a run.
@@ -62,7 +62,7 @@ def _against_voltage(table: pd.DataFrame, summary: Mapping[str, Any] | None, hei
     return fig, ax, grid, _offsets(grid)
 
 
-def plot_diagram(table: pd.DataFrame, summary: Mapping[str, Any] | None = None,
+def plot_measured_diagram(table: pd.DataFrame, summary: Mapping[str, Any] | None = None,
                  title: str = "") -> Figure:
     """The measured bifurcation diagram (cf. Fig. 12a): ``x`` the mean ``omega_l`` of equilibria
     (stuck ones at 0), ``o`` the mean maxima and minima of cycles (filled: stick-slip), one

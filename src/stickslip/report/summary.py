@@ -43,17 +43,11 @@ from .html import (
     slug,
 )
 from .style import style
-from .tracking import VERDICT_SEPARATOR
+from .tracking import VERDICT_SEPARATOR, summary_number
 
 #: The parameters the summary table shows: the lower-disc friction of eq. (4), identified per
 #: condition (Figs. 14, 17a).
 KEY_PARAMETERS: tuple[str, ...] = ("T_sl", "T_cl", "omega_sl", "delta_sl", "b_l")
-
-
-def _number(text: Any) -> float | None:
-    if text is None or (isinstance(text, float) and math.isnan(text)) or text == "":
-        return None
-    return float(text)
 
 
 def _g(x: float | None, digits: int = 4) -> str | None:
@@ -62,7 +56,7 @@ def _g(x: float | None, digits: int = 4) -> str | None:
 
 def band_text(low: Any, high: Any) -> str | None:
     """A temperature band ``"25–30"`` (one number if ``low == high``)."""
-    lo, hi = _number(low), _number(high)
+    lo, hi = summary_number(low), summary_number(high)
     if lo is None or hi is None:
         return None
     return f"{lo:g}" if lo == hi else f"{lo:g}–{hi:g}"
@@ -72,10 +66,11 @@ def with_interval(row: Mapping[str, str], key: str) -> str | None:
     """Parameter ``key`` of a summary row with its 95 % interval: ``"0.3059 ± 0.030"`` when
     the interval is symmetric (value ± 1.96 standard errors), else ``"0.31 [0.27, 0.34]"``;
     None if absent. The line may break before the interval only."""
-    value = _number(row.get(key, ""))
+    value = summary_number(row.get(key, ""))
     if value is None:
         return None
-    low, high = _number(row.get(f"{key}_ci95_low", "")), _number(row.get(f"{key}_ci95_high", ""))
+    low = summary_number(row.get(f"{key}_ci95_low", ""))
+    high = summary_number(row.get(f"{key}_ci95_high", ""))
     if low is None or high is None:
         return _g(value)
     half = (high - low) / 2
@@ -86,10 +81,11 @@ def with_interval(row: Mapping[str, str], key: str) -> str | None:
 
 def bracket_text(row: Mapping[str, str]) -> str | None:
     """The experimental E as its bracket ``"(low, high]"``, or its value alone."""
-    low, high = _number(row.get("E_experiment_low_V")), _number(row.get("E_experiment_high_V"))
+    low = summary_number(row.get("E_experiment_low_V"))
+    high = summary_number(row.get("E_experiment_high_V"))
     if low is not None and high is not None:
         return f"({_g(low)}, {_g(high)}]"
-    return _g(_number(row.get("E_experiment_V")))
+    return _g(summary_number(row.get("E_experiment_V")))
 
 
 def verdict_labels(cell: str) -> str | None:
@@ -105,21 +101,21 @@ def bullet_list(items: Sequence[str]) -> str:
     return f"<ul>\n{body}\n</ul>"
 
 
-def summary_table(summary: pd.DataFrame) -> pd.DataFrame:
+def conditions_table(summary: pd.DataFrame) -> pd.DataFrame:
     """The summary rows for reading: units in the headers, parameters with their intervals."""
     rows = []
     for row in summary.to_dict(orient="records"):
         shown = {"condition": row["condition"],
-                 "normal force [N]": _g(_number(row["normal_force_N"])),
+                 "normal force [N]": _g(summary_number(row["normal_force_N"])),
                  "temperature [°C]": band_text(row["temperature_low_C"],
                                                row["temperature_high_C"])}
         for key in KEY_PARAMETERS:
             if key in summary.columns:
                 shown[f"{key} [{UNITS.get(key, '-')}]"] = with_interval(row, key)
-        shown.update({"u_E [V]": _g(_number(row["u_E_V"])),
-                      "u_h1 [V]": _g(_number(row["u_h1_V"])),
-                      "u_h2 [V]": _g(_number(row["u_h2_V"])),
-                      "E model [V]": _g(_number(row["E_model_V"])),
+        shown.update({"u_E [V]": _g(summary_number(row["u_E_V"])),
+                      "u_h1 [V]": _g(summary_number(row["u_h1_V"])),
+                      "u_h2 [V]": _g(summary_number(row["u_h2_V"])),
+                      "E model [V]": _g(summary_number(row["E_model_V"])),
                       "E experiment [V]": bracket_text(row),
                       "verdict": verdict_labels(row["verdict"])})
         if row.get("failures"):
@@ -175,7 +171,7 @@ def summary_section(summary: pd.DataFrame, discrepancies: Mapping[str, Mapping[s
             "discontinuous fold bifurcation above which no stick-slip exists, from the "
             "identified model and from the experiment (the bracket of the voltage above which "
             "no steady-state run vibrates, Section 5.1)."),
-        html_table(summary_table(summary), caption="Conditions", css_class="data summary",
+        html_table(conditions_table(summary), caption="Conditions", css_class="data summary",
                    links=links, nowrap=("condition",)),
         paragraph(f"{NA}: the quantity does not exist for the condition (its section says "
                   "why)" + ("." if computed else "; verdict: the discrepancy stage is not "
@@ -372,7 +368,7 @@ def series_table(series: Series, summary: pd.DataFrame) -> pd.DataFrame:
     out = []
     for entry in PAPER_TRENDS:
         column, label = entry[0], entry[1]
-        values = [_number(v) for v in rows[column]] if column in rows else [None] * len(rows)
+        values = [summary_number(v) for v in rows[column]] if column in rows else [None] * len(rows)
         out.append({"quantity": label, f"along increasing {series.varied}":
                     trend(series.values, values), "Section 5.2 of the paper": entry[paper]})
     return pd.DataFrame(out)

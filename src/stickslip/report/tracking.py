@@ -132,7 +132,7 @@ class ConditionResults:
     discrepancy: Mapping[str, Any] | None = None
 
 
-def g6(value: Any) -> str:
+def number_text(value: Any) -> str:
     """A cell of the summary: a number with 10 significant digits, ``""`` for absent."""
     if value is None:
         return ""
@@ -176,8 +176,8 @@ def summary_row(name: str, results: ConditionResults) -> dict[str, str]:
     info = record["info"]
     low, high = info["temperature_C"]
     row = {"data_checksum": str(record["checksum"]), "condition": name,
-           "normal_force_N": g6(info["normal_force_N"]),
-           "temperature_low_C": g6(low), "temperature_high_C": g6(high)}
+           "normal_force_N": number_text(info["normal_force_N"]),
+           "temperature_low_C": number_text(low), "temperature_high_C": number_text(high)}
     failures: dict[str, str] = {}
     docs = {}
     for kind in ("params", "thresholds", "points", "experiment", "discrepancy"):
@@ -192,18 +192,18 @@ def summary_row(name: str, results: ConditionResults) -> dict[str, str]:
     for key, entry in results.params.get("parameters", {}).items():
         if isinstance(entry, Mapping) and entry.get("ci95") is not None:
             ci_low, ci_high = entry["ci95"]
-            row[key] = g6(entry["value"])
-            row[f"{key}_ci95_low"] = g6(ci_low)
-            row[f"{key}_ci95_high"] = g6(ci_high)
+            row[key] = number_text(entry["value"])
+            row[f"{key}_ci95_low"] = number_text(ci_low)
+            row[f"{key}_ci95_high"] = number_text(ci_high)
     nov = results.experiment.get("no_vibration_above") or {}
     row.update({
-        "u_E_V": g6(_value(results.thresholds, "u_E", "value")),
-        "u_h1_V": g6(_value(results.thresholds, "u_h1", "value")),
-        "u_h2_V": g6(_value(results.thresholds, "u_h2", "value")),
-        "E_model_V": g6(_value(results.points, "E", "u_c")),
-        "E_experiment_V": g6(nov.get("value")),
-        "E_experiment_low_V": g6(nov.get("lower_bound")),
-        "E_experiment_high_V": g6(nov.get("upper_bound")),
+        "u_E_V": number_text(_value(results.thresholds, "u_E", "value")),
+        "u_h1_V": number_text(_value(results.thresholds, "u_h1", "value")),
+        "u_h2_V": number_text(_value(results.thresholds, "u_h2", "value")),
+        "E_model_V": number_text(_value(results.points, "E", "u_c")),
+        "E_experiment_V": number_text(nov.get("value")),
+        "E_experiment_low_V": number_text(nov.get("lower_bound")),
+        "E_experiment_high_V": number_text(nov.get("upper_bound")),
         "verdict": verdict_text(results.discrepancy or None,
                                 f"results/conditions/{name}/discrepancy.json"),
         "failures": VERDICT_SEPARATOR.join(f"{k}: {v}" for k, v in failures.items()),
@@ -419,9 +419,12 @@ def append_history(summary: pd.DataFrame, path: str | Path,
     return entry
 
 
-def _number(text: str) -> float | None:
+def summary_number(text: Any) -> float | None:
+    """A cell of ``summary.csv`` as a number; None for an empty, missing (NaN) or text cell."""
+    if text is None or text == "" or (isinstance(text, float) and math.isnan(text)):
+        return None
     try:
-        return float(text) if text != "" else None
+        return float(text)
     except ValueError:
         return None
 
@@ -455,7 +458,8 @@ def changes_since_other_data(summary: pd.DataFrame, history: pd.DataFrame) -> pd
             old, new = previous.get(column, ""), str(current.get(column, ""))
             if old == new:
                 continue
-            a, b = (None, None) if column in _TEXT_COLUMNS else (_number(old), _number(new))
+            a, b = ((None, None) if column in _TEXT_COLUMNS
+                    else (summary_number(old), summary_number(new)))
             rows.append({"condition": name, "column": column, "previous": old, "current": new,
                          "change": b - a if a is not None and b is not None else None,
                          "entry": entry, "recorded_at": ref["recorded_at"].iloc[0],
