@@ -90,6 +90,18 @@ class Uniqueness:
     omega_worst: float
 
 
+#: Columns of :func:`equilibrium_branch`, in order, with their dtype and unit.
+EQUILIBRIUM_BRANCH_COLUMNS: dict[str, tuple[type, str]] = {
+    "u_c": (float, "V"),
+    "root": (int, "-"),
+    "omega_eq": (float, "rad/s"),
+    "alpha_eq": (float, "rad"),
+    "stable_eigen": (bool, "-"),
+    "stable_criterion": (bool, "-"),
+    "max_real_eigenvalue": (float, "1/s"),
+}
+
+
 def u_E(params: Parameters) -> float:
     """Voltage above which isolated equilibria exist, eq. (7) [V].
 
@@ -277,36 +289,9 @@ def equilibrium_branch(
                     "max_real_eigenvalue": eq.max_real_eigenvalue,
                 }
             )
-    columns = [
-        "u_c",
-        "root",
-        "omega_eq",
-        "alpha_eq",
-        "stable_eigen",
-        "stable_criterion",
-        "max_real_eigenvalue",
-    ]
-    df = pd.DataFrame(rows, columns=columns)
-    df = df.astype(
-        {
-            "u_c": float,
-            "root": int,
-            "omega_eq": float,
-            "alpha_eq": float,
-            "stable_eigen": bool,
-            "stable_criterion": bool,
-            "max_real_eigenvalue": float,
-        }
-    )
-    df.attrs["units"] = {
-        "u_c": "V",
-        "root": "-",
-        "omega_eq": "rad/s",
-        "alpha_eq": "rad",
-        "stable_eigen": "-",
-        "stable_criterion": "-",
-        "max_real_eigenvalue": "1/s",
-    }
+    df = pd.DataFrame(rows, columns=list(EQUILIBRIUM_BRANCH_COLUMNS))
+    df = df.astype({key: dtype for key, (dtype, _) in EQUILIBRIUM_BRANCH_COLUMNS.items()})
+    df.attrs["units"] = {key: unit for key, (_, unit) in EQUILIBRIUM_BRANCH_COLUMNS.items()}
     return df
 
 
