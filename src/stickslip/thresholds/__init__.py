@@ -43,8 +43,8 @@ Modules, in the order :func:`compute_thresholds` uses them:
   (``thresholds.json``);
 - :mod:`~stickslip.thresholds.compute` -- :func:`compute_thresholds`, :func:`classify_friction`.
 
-Nothing here draws: the friction figures are :mod:`stickslip.report.friction`, the section
-:mod:`stickslip.report.model`; both read ``thresholds.json``.
+Nothing here draws: the report's section :mod:`stickslip.report.model` shows the thresholds
+from ``thresholds.json``.
 
 Choices made where the paper is silent
 --------------------------------------
