@@ -32,6 +32,7 @@ from stickslip.logs import (
     write_condition,
     write_run_csv,
 )
+from stickslip.logs.checks import angle_problems
 
 SETTINGS = LoaderSettings(u_range=(-10.0, 10.0))
 FS = 1000.0  # Hz
@@ -509,9 +510,9 @@ def test_wrapped_angle_slow_sampling(tmp_path: Path) -> None:
     t = np.arange(0, 5.0, 0.05)
     theta = quantise(60.0 * t)
     s = LoaderSettings(u_range=(-10, 10))
-    problems = logs._angle_problems("theta_u", t, np.mod(theta, 2 * np.pi), np.diff(t), s)
+    problems = angle_problems("theta_u", t, np.mod(theta, 2 * np.pi), np.diff(t), s)
     assert len(problems) == 1 and "looks wrapped to one turn" in problems[0][1]
-    assert logs._angle_problems("theta_u", t, theta, np.diff(t), s) == []
+    assert angle_problems("theta_u", t, theta, np.diff(t), s) == []
 
 
 def test_angles_in_degrees_by_speed(folder: Path) -> None:
@@ -620,7 +621,7 @@ def test_no_false_alarm_on_radians(counts: int, omega: float, fs: float, offset:
     q = 2 * np.pi / counts
     theta = (np.floor((omega * t + 0.3 * np.sin(7 * t)) / q) + round(offset / q)) * q
     theta = np.array([float(f"{x:.10g}") for x in theta])  # as written and read back
-    assert logs._angle_problems("theta_l", t, theta, np.diff(t), SETTINGS) == []
+    assert angle_problems("theta_l", t, theta, np.diff(t), SETTINGS) == []
 
 
 @settings(max_examples=40, deadline=None)
@@ -632,7 +633,7 @@ def test_degrees_are_caught(counts: int, omega: float) -> None:
     t = np.arange(0, 2.0, 1e-3)
     theta_deg = np.rad2deg(quantise(omega * t, counts))
     theta_deg = np.array([float(f"{x:.10g}") for x in theta_deg])
-    problems = logs._angle_problems("theta_u", t, theta_deg, np.diff(t), SETTINGS)
+    problems = angle_problems("theta_u", t, theta_deg, np.diff(t), SETTINGS)
     assert len(problems) == 1 and "degrees" in problems[0][1]
 
 
@@ -664,5 +665,5 @@ def test_runs_csv_with_bom_crlf_and_spaces(folder: Path) -> None:
 def test_wrapped_degrees_hint() -> None:
     t = np.arange(0, 2.0, 1e-3)
     theta = np.mod(np.rad2deg(quantise(5.0 * t)), 360.0)
-    problems = logs._angle_problems("theta_u", t, theta, np.diff(t), SETTINGS)
+    problems = angle_problems("theta_u", t, theta, np.diff(t), SETTINGS)
     assert "degrees wrapped at 360" in problems[0][1]
