@@ -1,6 +1,7 @@
 """Reading a file of a condition folder safely: where it is (:func:`locate`: case, links out of
 the folder, folders and pipes), its size (``max_file_mb``, a ``.gz`` never read whole) and its
-text (UTF-8, a byte-order mark dropped; :func:`read_text`). Problems go to a
+text (UTF-8, a byte-order mark dropped; :func:`read_text`); :func:`read_folder_file` for the
+folder's own files (``condition.yaml``, ``runs.csv``). Problems go to a
 :class:`~stickslip.logs.messages.Collector`."""
 
 from __future__ import annotations
@@ -14,11 +15,11 @@ from .messages import Collector, cut, g6
 from .settings import LoaderSettings
 from .vocabulary import is_gzip_name
 
-__all__ = ["MISSING", "locate", "read_text"]
+__all__ = ["locate", "read_folder_file", "read_text"]
 
 
 #: How :func:`locate` starts to say that a file is missing.
-MISSING = "does not exist"
+_MISSING = "does not exist"
 _LINK_FIX = (
     "copy the file into the folder (cp --dereference), or link the whole condition folder "
     "instead (data/raw/<condition> -> elsewhere/<condition> is accepted), or set "
@@ -51,7 +52,7 @@ def locate(folder: Path, root: Path, rel: str, s: LoaderSettings) -> tuple[str, 
                     "rename the file",
                 )
             hint = f" ({same[0]!r} does: the case differs)" if same else ""
-            return f"{MISSING}{hint}", "expected the file at this path"
+            return f"{_MISSING}{hint}", "expected the file at this path"
         parent = parent / part
     path = folder / rel
     if path.is_symlink() and not path.exists():
@@ -72,6 +73,29 @@ def locate(folder: Path, root: Path, rel: str, s: LoaderSettings) -> tuple[str, 
             _LINK_FIX,
         )
     return None
+
+
+def read_folder_file(
+    folder: Path, root: Path, name: str, contents: str, s: LoaderSettings, out: Collector
+) -> str | None:
+    """The text of the condition folder's own file ``name`` (``condition.yaml``, ``runs.csv``),
+    or None with the problem added: missing (the message says that the folder needs it, with
+    ``contents``), not a regular file inside the folder (:func:`locate`), or unreadable
+    (:func:`read_text`)."""
+    path = folder / name
+    wrong = locate(folder, root, name, s)
+    if wrong is not None and wrong[0].startswith(_MISSING):
+        out.add(
+            path,
+            None,
+            f"missing{wrong[0].removeprefix(_MISSING)}; every condition folder needs a "
+            f"{name} with {contents}",
+        )
+        return None
+    if wrong is not None:
+        out.add(path, None, f"{wrong[0]}; {wrong[1]}")
+        return None
+    return read_text(path, str(path), s, out)
 
 
 class _TooLarge(Exception):

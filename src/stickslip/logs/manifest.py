@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path, PurePosixPath
 
-from .files import MISSING, locate, read_text
+from .files import read_folder_file
 from .messages import Collector, cut, g6, names_text, quote, separator_hint
 from .settings import LoaderSettings
 from .vocabulary import MANIFEST_COLUMNS, MANIFEST_FILE, PURPOSES, STARTS, is_log_name
@@ -66,20 +66,10 @@ def read_manifest(
     folder: Path, root: Path, s: LoaderSettings, out: Collector
 ) -> list[ManifestRow] | None:
     path = folder / MANIFEST_FILE
-    wrong = locate(folder, root, MANIFEST_FILE, s)
-    if wrong is not None and wrong[0].startswith(MISSING):
-        out.add(
-            path,
-            None,
-            f"missing{wrong[0].removeprefix(MISSING)}; every condition folder needs a "
-            f"{MANIFEST_FILE} with "
-            f"columns {','.join(MANIFEST_COLUMNS)} (one row per run, in recorded order)",
-        )
-        return None
-    if wrong is not None:
-        out.add(path, None, f"{wrong[0]}; {wrong[1]}")
-        return None
-    text = read_text(path, str(path), s, out)
+    text = read_folder_file(
+        folder, root, MANIFEST_FILE,
+        f"columns {','.join(MANIFEST_COLUMNS)} (one row per run, in recorded order)", s, out,
+    )
     if text is None:
         return None
     reader = csv.reader(io.StringIO(text))

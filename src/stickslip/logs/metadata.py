@@ -13,7 +13,7 @@ import yaml
 
 from ..model import UNITS
 from .condition import ConditionInfo
-from .files import MISSING, locate, read_text
+from .files import read_folder_file
 from .messages import Collector, cut, g6, quote
 from .settings import LoaderSettings
 from .vocabulary import CONDITION_FILE, REQUIRED_KEYS
@@ -107,20 +107,10 @@ def read_info(
     folder: Path, root: Path, s: LoaderSettings, out: Collector
 ) -> ConditionInfo | None:
     path = folder / CONDITION_FILE
-    wrong = locate(folder, root, CONDITION_FILE, s)
-    if wrong is not None and wrong[0].startswith(MISSING):
-        out.add(
-            path,
-            None,
-            f"missing{wrong[0].removeprefix(MISSING)}; every condition folder needs a "
-            f"{CONDITION_FILE} with keys "
-            f"{', '.join(REQUIRED_KEYS)} (and optional notes)",
-        )
-        return None
-    if wrong is not None:
-        out.add(path, None, f"{wrong[0]}; {wrong[1]}")
-        return None
-    text = read_text(path, str(path), s, out)
+    text = read_folder_file(
+        folder, root, CONDITION_FILE, f"keys {', '.join(REQUIRED_KEYS)} (and optional notes)",
+        s, out,
+    )
     if text is None:
         return None
     n_before = len(out.problems)
