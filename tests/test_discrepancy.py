@@ -23,8 +23,10 @@ import pytest
 from stickslip import discrepancy as D
 from stickslip import experiment as X
 from stickslip import rig
+from stickslip.discrepancy import condition as DC
 from stickslip.logs import Condition, ConditionInfo
 from stickslip.model import NOMINAL
+from stickslip.results import DIAGRAM_COLUMNS
 
 SESSION_SEED = int(os.environ.get("STICKSLIP_TEST_SEED", "2026"))
 
@@ -232,11 +234,11 @@ def one_direction(tmp_path_factory):
 
     def sweep_diagram(model, u_max, step, u_min=None, refine=6):
         handed.append(model)
-        return pd.DataFrame(columns=D.SWEEP_COLUMNS), {"E": {"u_c": None}, "model": ""}
+        return pd.DataFrame(columns=DIAGRAM_COLUMNS), {"E": {"u_c": None}, "model": ""}
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(D, "simulated_experiment", simulated_experiment)
-        mp.setattr(D, "sweep_diagram", sweep_diagram)
+        mp.setattr(DC, "simulated_experiment", simulated_experiment)
+        mp.setattr(DC, "sweep_diagram", sweep_diagram)
         result = D.analyse(cond, identified, measured.table, measured.summary, None,
                            D.DiscrepancySettings(), held=held)
     where = (f"one direction, frictional_memory {strength:.4g}, rig seed {seed} "
@@ -284,7 +286,7 @@ def test_a_model_that_cannot_be_valid_is_not_simulated(one_direction):
     result, _, _ = one_direction
     d = result.diagnosis
     bad = dataclasses.replace(d.nominal, physical={**d.nominal.physical, "J_A": -0.01})
-    model, reason = D._valid_model(d.fitter, bad, NOMINAL, [])
+    model, reason = D.valid_model(d.fitter, bad, NOMINAL, [])
     assert model is None and "J_A" in reason and "must be > 0" in reason
 
 

@@ -6,8 +6,8 @@ import json
 import logging
 from pathlib import Path
 
-from stickslip.discrepancy import report_section
 from stickslip.report import with_failures
+from stickslip.report.discrepancy import report_section
 from stickslip.workflow import setup_logging, split_failed
 
 setup_logging(snakemake.log[0])

@@ -1,0 +1,141 @@
+"""What the simulation gets wrong: diagnose the identified model against the measurements,
+name the physical cause, extend the model and measure the gain ([discrepancy]).
+
+Observations
+------------
+Three blocks of equations, built from every run of a condition (:class:`Observations`):
+
+``upper``   the weak form of the upper disc's equation of motion in each window where it slips
+            (as in :mod:`stickslip.identify`, stage 1; ``k_m`` known carries the scale);
+``lower``   the same for the lower disc;
+``breakaway`` one row per measured break-away of the lower disc: the friction torque at the
+            last sample of the stick phase, ``-s k_theta alpha``, against the static level.
+            An encoder sees the break-away only once the disc has moved a count, while the string
+            winds on at ``omega_u``; a nuisance term ``nu s omega_u`` absorbs that wind-up (and
+            string damping at rest), and the level has one value per direction.
+
+The **nominal model** is eqs. (1)-(4) refitted in these equations (all of ``J_u, k_theta,
+T_su, dT_su, b_u, db_u, J_A, T_cl, T_sl, b_l`` linear, ``omega_sl, delta_sl`` by variable
+projection). The lower disc's and the break-away equations have no input, so their residual in
+torque shrinks with the lower disc's whole parameter scale: they are fitted divided by
+``k_theta`` (a residual in twist; :class:`Fitter`), or a model that frees the upper equation's
+``k_theta`` a little (generic terms) would gain there for nothing. Each **candidate**
+(:data:`CANDIDATES`) adds the terms its physics predicts, with few parameters and in a general
+form, not the virtual set-up's exact formulas:
+
+``position_friction``  the Coulomb-Stribeck torque times ``1 + a cos theta_l + b sin theta_l``
+                       (lower-disc angle; at break-away too)
+``frictional_memory``  the Stribeck part sees the velocity through a first-order lag ``tau``
+                       (in slip, and at break-away, where a short stick leaves the lagged
+                       velocity above 0 and the static level below ``T_sl``); a friction lag
+                       makes a loop only where the curve is steep, an inertia error (``J_A``
+                       is refitted in every model) everywhere
+``dwell_stiction``     the static level grows with the preceding stick time ``t_s``:
+                       ``G (1 - exp(-t_s / tau_d))``
+``thermal_drift``      friction drifts with the oil temperature, taken as the friction power
+                       low-passed over the condition's timeline (``started_at``; pauses cool),
+                       ``Theta``, normalised to mean 1: changes of ``b_l``, ``T_cl``, the
+                       Stribeck velocity and the static level proportional to ``Theta``
+``string_damping``     a torque ``c alpha_dot`` in both equations, with opposite signs
+                       (its signature: ``c`` fitted in either equation alone is positive and
+                       the two agree)
+
+Decision
+--------
+Every model is fitted by weighted least squares (each block weighted by the nominal fit's RMS
+residual in it) and scored by **cross-validation across runs**: runs are dealt into ``folds``
+folds; each fold's runs are predicted by the model fitted on the others (linear and nonlinear
+parameters refitted). The gain of a candidate over a base model is the relative drop of the
+held-out sum of squares; its significance a one-sided Wilcoxon signed-rank test over the runs'
+held-out sums (runs are close to independent; samples within a run are not, which is why
+per-sample AIC/BIC is not used). A candidate is **significant** when ``p < alpha`` and the gain
+exceeds ``min_gain``, and its signature holds. Forward selection: the most significant
+candidate joins the model, the others are tested again against it (so a look-alike that only
+mimics the first is not named too), up to ``max_causes``. Then a **generic** extension
+(polynomial and rate terms of every measured signal in both equations and at break-away) tests
+for structure that remains: the verdict is the selected names, ``["none"]`` when nothing is
+significant, or ``["unexplained"]`` when no candidate but the generic terms are. With
+``alpha = 0.001`` and at most about a dozen tests per condition the nominal false-alarm rate is
+about 1 % per condition (Bonferroni); ``benchmarks/bench_discrepancy.py`` measures it.
+
+What the data do not determine, and valid models
+-------------------------------------------------
+Parameters the identification marks ``undetermined`` in ``params.json`` (runs in one direction
+only leave the upper disc's asymmetry ``dT_su, db_u`` open) are **held** at their values in
+every fit of the stage: nominal refit, candidates, generic terms, held-out fits. The stage
+finds further directions its own design does not determine and holds them too, saying so in
+``discrepancy.json`` (``held``, ``identifiability``): a zero column, a singular value of the
+column-scaled weighted design below :data:`SINGULAR_THRESHOLD` of the largest (the coefficient
+held is the asymmetry or nuisance that takes part, else the largest share), and the Stribeck
+shape ``omega_sl, delta_sl``: before its fit when the Stribeck drop is nil (within two standard
+errors; the shape has nothing to shape), after it when a direction of it has a standard error
+above :data:`SHAPE_SE_MAX` (in logarithms) or runs to its range's edge. (The nominal fit starts
+the shape from the best of the identified one and a small grid, the other models from the
+nominal fit's.) Every linear solve respects :func:`constraints` (the static intervals
+contain 0, i.e. the forward and backward levels ``T_su +- dT_su``, ``b_u +- db_u`` are >= 0;
+``T_sl, T_cl, b_l, c_theta, dwell_gain >= 0``; a ripple below 1; thermal changes that keep the
+friction non-negative), by an exact inequality-constrained least-squares solve
+(:func:`constrained_lstsq`), so every model handed to the simulator is physically valid as
+fitted; one that still is not (an inertia or the stiffness <= 0) is not simulated, and the
+document's ``simulations`` says why.
+
+Gain
+----
+The extended model (all of its parameters from the fit on every run) is simulated on the
+steady-state runs' logged voltages and put through the experiment's own analysis
+(:mod:`stickslip.experiment`), as is the identified nominal model: errors of the vibration-free
+boundary, the co-existence voltages, ``omega_max``, ``omega_min`` and the period per run,
+before and after. A **held-out prediction** does the same with both models fitted on the
+identification runs only. The extended model's bifurcation diagram in ``u_c`` is computed by
+simulation (a quasi-static sweep up and down plus runs from rest, and point E refined by
+bisection): path following (:mod:`stickslip.continuation`) needs a friction law without
+internal states.
+"""
+
+
+from .candidates import (
+                         ACTS_IN,
+                         CANDIDATES,
+                         DESCRIPTIONS,
+                         EXTENSION_UNITS,
+                         NONE,
+                         UNEXPLAINED,
+                         Model,
+                         constraints,
+                         design,
+                         extension_parameters,
+)
+from .condition import ConditionDiscrepancy, analyse, run_condition, write_outputs
+from .fitting import (
+                         PAPER_PARAMETERS,
+                         SHAPE_SE_MAX,
+                         SINGULAR_THRESHOLD,
+                         Fit,
+                         Fitter,
+                         cluster_covariance,
+                         constrained_lstsq,
+                         lstsq_scaled,
+)
+from .gain import (
+                         SimulationModel,
+                         diagram_errors,
+                         simulate_runs,
+                         simulated_experiment,
+                         simulation_model,
+                         sweep_diagram,
+                         valid_model,
+)
+from .observations import BLOCKS, Observations, observations
+from .selection import Diagnosis, Test, diagnose, held_entries, undetermined_parameters
+from .settings import DiscrepancySettings
+
+__all__ = [
+    "ACTS_IN", "BLOCKS", "CANDIDATES", "DESCRIPTIONS", "EXTENSION_UNITS", "NONE",
+    "PAPER_PARAMETERS", "SHAPE_SE_MAX", "SINGULAR_THRESHOLD", "UNEXPLAINED",
+    "ConditionDiscrepancy", "Diagnosis", "DiscrepancySettings", "Fit", "Fitter", "Model",
+    "Observations", "SimulationModel", "Test", "analyse", "cluster_covariance",
+    "constrained_lstsq", "constraints", "design", "diagnose", "diagram_errors",
+    "extension_parameters", "held_entries", "lstsq_scaled", "observations", "run_condition",
+    "simulate_runs", "simulated_experiment", "simulation_model", "sweep_diagram",
+    "undetermined_parameters", "valid_model", "write_outputs",
+]

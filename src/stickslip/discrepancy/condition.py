@@ -1,0 +1,300 @@
+"""One condition end to end: :func:`analyse` and the documents of
+``results/conditions/<condition>/discrepancy.json`` and ``extended/continuation.csv``."""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from ..experiment import ConditionExperiment, read_table
+from ..logs import Condition
+from ..model import UNITS, Parameters
+from ..results import (
+    DIAGRAM_COLUMNS,
+    to_jsonable,
+)
+from .candidates import (
+    CANDIDATES,
+    DESCRIPTIONS,
+    EXTENSION_UNITS,
+    NONE,
+    SHAPE,
+    UNEXPLAINED,
+    Model,
+    extension_parameters,
+)
+from .fitting import NUISANCE_UNITS, PAPER_PARAMETERS, Fit, Fitter
+from .gain import SimulationModel, diagram_errors, simulated_experiment, sweep_diagram, valid_model
+from .observations import BLOCKS, observations
+from .selection import Diagnosis, diagnose, held_entries, undetermined_parameters
+from .settings import DiscrepancySettings
+
+log = logging.getLogger(__name__)
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass
+class ConditionDiscrepancy:
+    """Everything the workflow writes for one condition."""
+
+    document: dict[str, Any]
+    diagnosis: Diagnosis
+    extended_table: pd.DataFrame | None
+    simulated: dict[str, ConditionExperiment]  # "before", "after"
+
+
+def _fitted(fitter: Fitter, fit: Fit) -> dict[str, dict[str, Any]]:
+    """The paper's parameters of a fit: value, standard error, ``fitted`` or ``held``."""
+    v = fitter.values(fit)
+    out: dict[str, dict[str, Any]] = {}
+    for n in PAPER_PARAMETERS:
+        if n in fitter.held:
+            out[n] = {"value": float(v[n]), "standard_error": None, "status": "held"}
+            continue
+        se = fit.standard_error(SHAPE.get(n, n)) if (n in fit.names or SHAPE.get(n)
+                                                      in fit.nl_names) else None
+        out[n] = {"value": float(v[n]), "standard_error": se, "status": "fitted"}
+    return out
+
+
+def _held_document(fitter: Fitter) -> dict[str, dict[str, Any]]:
+    """What every fit of the stage held, with units, source and reason."""
+    return {n: {"value": float(e["value"]), "unit": UNITS.get(n, NUISANCE_UNITS.get(n, "")),
+                "source": e["source"], "reason": e["reason"]}
+            for n, e in fitter.held.items()}
+
+
+def _percent(x: float | None) -> str:
+    if x is None:
+        return "n/a"
+    return f"{100 * x:.1f} %" if abs(x) < 0.1 else f"{100 * x:.0f} %"
+
+
+def _sentence(verdict: list[str], d: Diagnosis, ext: Mapping[str, Mapping[str, float]],
+              before: Mapping[str, Any] | None, after: Mapping[str, Any] | None) -> str:
+    first = {t.candidate: t for t in d.tests if t.base == "nominal"}
+    if verdict == [NONE]:
+        best = max((t for t in first.values() if t.candidate != "generic"),
+                   key=lambda t: t.gain, default=None)
+        tail = (f" (largest: {best.candidate}, held-out gain {_percent(best.gain)}, p = "
+                f"{best.p_value:.2g})" if best else "")
+        text = ("The nominal model is adequate: no candidate cause gives a significant "
+                f"held-out gain{tail}, and no structure remains in the residuals.")
+        st = d.settings
+        for t in first.values():  # real but too small to matter: say so, do not name it
+            if t.candidate != "generic" and t.p_value < st.alpha and t.signature \
+                    and t.gain <= st.min_gain:
+                note = f" ({t.signature_note})" if t.signature_note else ""
+                text += (f" The {t.candidate} term is detectable at p < {st.alpha:g}{note}, "
+                         f"but its gain of {_percent(t.gain)} is below the "
+                         f"{_percent(st.min_gain)} that counts: too small to matter in these "
+                         "data.")
+        return text
+    if verdict == [UNEXPLAINED]:
+        g = next(t for t in d.tests if t.candidate == "generic")
+        return ("The model misses something that none of the candidate causes explains: "
+                f"generic terms cut the held-out error by {_percent(g.gain)} ({g.signature_note}"
+                f", p = {g.p_value:.2g}); the nominal model is kept.")
+    parts = []
+    for name in verdict:
+        p = ext.get(name, {})
+        detail = ", ".join(f"{k} = {v:.3g} +- {p.get(k + '_se', float('nan')):.2g}"
+                           for k, v in p.items() if not k.endswith("_se")
+                           and k + "_se" in p)
+        parts.append(f"{DESCRIPTIONS[name]} ({detail})" if detail else DESCRIPTIONS[name])
+    gains = [t for t in d.tests if t.significant and t.candidate in verdict]
+    text = ("The model misses " + "; and ".join(parts) + ". Adding it cuts the held-out "
+            "equation error by " + " and ".join(_percent(t.gain) for t in gains)
+            + " (median over runs).")
+    if before and after:
+        clauses = []
+        b, a = before.get("no_vibration_above", {}), after.get("no_vibration_above", {})
+        if b.get("error") is not None and a.get("error") is not None:
+            clauses.append(f"the simulated vibration-free boundary moves from {b['error']:+.2f} V"
+                           f" to {a['error']:+.2f} V off the measured one")
+        if before.get("rms_omega_max") is not None and after.get("rms_omega_max") is not None:
+            clauses.append(f"the RMS error of omega_max falls from {before['rms_omega_max']:.2f}"
+                           f" to {after['rms_omega_max']:.2f} rad/s")
+        if clauses:
+            text += " In the simulated experiment, " + "; ".join(clauses) + "."
+    if d.residual_structure:
+        text += " Some structure remains that the named causes do not remove."
+    return text
+
+
+def analyse(condition: Condition, identified: Parameters, experiment_table: pd.DataFrame,
+            experiment_summary: Mapping[str, Any], E_identified: float | None = None,
+            settings: DiscrepancySettings | None = None, *,
+            held: Mapping[str, float | Mapping[str, Any]] | None = None
+            ) -> ConditionDiscrepancy:
+    """Diagnose one condition against its identified model and measure the extension's gain
+    (module docstring).
+
+    ``held``: parameters every fit keeps at their values (paper name -> value, or a
+    ``params.json`` entry; :func:`undetermined_parameters` reads those a ``params.json``
+    marks ``undetermined``). A model that is not valid is not simulated: the document's
+    ``simulations`` says which and why."""
+    settings = settings or DiscrepancySettings()
+    obs = observations(condition, identified.k_m, settings)
+    start = {k: float(v) for k, v in identified.to_dict().items() if k != "name"}
+    d = diagnose(obs, start, settings, held=held)
+    fitter = d.fitter
+    ext = extension_parameters(d.extended)
+    steady = [r.run for r in condition.steady_state_runs]
+    doc: dict[str, Any] = {
+        "condition": condition.id,
+        "verdict": d.verdict,
+        "residual_structure": d.residual_structure,
+        "candidates": {},
+        "tests": [t.to_dict(settings.alpha, settings.min_gain) for t in d.tests],
+        "extension": ext,
+        "extension_units": {n: EXTENSION_UNITS[n] for n in ext},
+        "held": _held_document(fitter),
+        "identifiability": dict(fitter.identifiability),
+        "nominal_refit": _fitted(fitter, d.nominal),
+        "extended_fit": _fitted(fitter, d.extended),
+        "equations": {b: int(getattr(obs, b).size) for b in BLOCKS},
+        "runs": obs.n_runs,
+        "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
+    }
+    for t in d.tests:
+        if t.base == "nominal" and t.candidate in CANDIDATES:
+            doc["candidates"][t.candidate] = {
+                **t.to_dict(settings.alpha, settings.min_gain),
+                "fitted": extension_parameters(t.fit).get(t.candidate, {})}
+    before = after = None
+    extended_table = None
+    simulated: dict[str, ConditionExperiment] = {}
+    runs: dict[str, dict[str, Any]] = {}
+    if not settings.simulate or not steady:
+        why = "simulate is off" if not settings.simulate else "no steady-state runs"
+        runs = {k: {"simulated": False, "reason": why} for k in ("before", "after")}
+    else:
+        sim_before = simulated_experiment(SimulationModel(identified, identified.lower_friction),
+                                          condition)
+        before = diagram_errors(sim_before.table, sim_before.summary, experiment_table,
+                                experiment_summary, E_identified)
+        simulated["before"] = sim_before
+        runs["before"] = {"simulated": True, "model": "identified (params.json)"}
+        extended, why = (valid_model(fitter, d.extended, identified, steady) if d.causes
+                         else (None, "no cause named: the nominal model stands"))
+        runs["after"] = {"simulated": extended is not None, "model": d.extended.model.name}
+        if extended is None:
+            runs["after"]["reason"] = why
+        else:
+            u_top = float(max(experiment_table["u_c"].max(), 1.0)) + settings.sweep_step
+            sim_after = simulated_experiment(extended, condition)
+            extended_table, meta = sweep_diagram(extended, u_top, settings.sweep_step)
+            after = diagram_errors(sim_after.table, sim_after.summary, experiment_table,
+                                   experiment_summary, meta["E"]["u_c"])
+            simulated["after"] = sim_after
+            doc["extended_diagram"] = meta
+        doc["held_out_prediction"] = _held_out_prediction(
+            fitter, d, condition, identified, experiment_table, experiment_summary, runs)
+    doc["simulations"] = runs
+    doc["residuals_by_run"] = _residuals_by_run(d, condition)
+    doc["diagram_errors"] = {"before": before, "after": after,
+                             "before_model": "identified (params.json)",
+                             "after_model": ("extended: " + d.extended.model.name)
+                             if after is not None else None}
+    doc["summary"] = _sentence(d.verdict, d, ext, before, after)
+    skipped = runs.get("after", {})
+    if d.causes and settings.simulate and steady and not skipped.get("simulated"):
+        doc["summary"] += f" The extended model was not simulated: {skipped.get('reason')}."
+    design_held = sorted(n for n, e in fitter.held.items() if n in PAPER_PARAMETERS)
+    if design_held:
+        doc["summary"] += (" Held at their identified values, as these data do not determine "
+                           "them: " + ", ".join(design_held) + ".")
+    return ConditionDiscrepancy(doc, d, extended_table, simulated)
+
+
+def _residuals_by_run(d: Diagnosis, condition: Condition) -> list[dict[str, Any]]:
+    """Per run: its equations and their held-out weighted sums of squares per block, nominal
+    and extended (the residuals of the equations of motion over all runs)."""
+    obs = d.fitter.obs
+    unit_run = d.fitter.row_units()[1]
+    per_run = {key: np.zeros((obs.n_runs, len(BLOCKS))) for key in ("nominal", "extended")}
+    np.add.at(per_run["nominal"], unit_run, d.nominal_held_out)
+    np.add.at(per_run["extended"], unit_run, d.extended_held_out)
+    rows = []
+    for k, run in enumerate(condition.runs):
+        row: dict[str, Any] = {"run": run.run, "purpose": run.purpose, "u_c": run.u_c}
+        for b_i, b in enumerate(BLOCKS):
+            n = int(np.sum(getattr(obs, b).run == k))
+            row[f"{b}_equations"] = n
+            row[f"{b}_nominal"] = float(per_run["nominal"][k, b_i])
+            row[f"{b}_extended"] = float(per_run["extended"][k, b_i])
+        rows.append(row)
+    return rows
+
+
+def _held_out_prediction(fitter: Fitter, d: Diagnosis, condition: Condition,
+                         identified: Parameters, table: pd.DataFrame,
+                         summary: Mapping[str, Any],
+                         runs: dict[str, dict[str, Any]] | None = None
+                         ) -> dict[str, Any] | None:
+    """Both models fitted on the identification runs only, predicting the steady-state runs
+    (free-run amplitude, period and regime) through the experiment's analysis. A fit that is
+    not a valid model is skipped, with the reason in ``runs`` (``held_out_<model>``)."""
+    ident = np.array([p == "identification" for p in fitter.obs.purposes])
+    if ident.sum() < 2 or (~ident).sum() < 1:
+        return None
+    steady = [r.run for r in condition.steady_state_runs]
+    out: dict[str, Any] = {"fitted_on": "identification runs",
+                           "predicted": "steady-state runs"}
+    for key, model in (("nominal", Model()), ("extended", d.extended.model)):
+        if key == "extended" and not d.causes:
+            break
+        fit = fitter.fit(model, ident, nl0=d.extended.nl if key == "extended" else d.nominal.nl)
+        sim_model, why = valid_model(fitter, fit, identified, steady)
+        if runs is not None:
+            runs[f"held_out_{key}"] = {"simulated": sim_model is not None, "model": model.name}
+            if why:
+                runs[f"held_out_{key}"]["reason"] = why
+        if sim_model is None:
+            continue
+        sim = simulated_experiment(sim_model, condition)
+        out[key] = diagram_errors(sim.table, sim.summary, table, summary)
+    return out
+
+
+def write_outputs(result: ConditionDiscrepancy, document: str, extended_table: str) -> None:
+    """``discrepancy.json`` and ``extended/continuation.csv`` (empty but for its header when
+    no cause is named: the nominal model stands)."""
+    Path(document).write_text(json.dumps(to_jsonable(result.document), indent=1) + "\n")
+    table = result.extended_table
+    if table is None:
+        table = pd.DataFrame(columns=DIAGRAM_COLUMNS)
+    Path(extended_table).parent.mkdir(parents=True, exist_ok=True)
+    table.to_csv(extended_table, index=False, float_format="%.6g")
+
+
+def run_condition(folder: str, loader: Mapping[str, Any], params_file: str, experiment_csv: str,
+                  experiment_summary: Mapping[str, Any],
+                  identified_points: Mapping[str, Any], settings: Mapping[str, Any] | None,
+                  document: str, extended_table: str, *,
+                  held: Mapping[str, float | Mapping[str, Any]] | None = None
+                  ) -> ConditionDiscrepancy:
+    """What the ``diagnose_discrepancy`` rule runs: load, :func:`analyse`, write.
+
+    Held in every fit: the parameters ``params_file`` marks ``"status": "undetermined"``
+    (:func:`undetermined_parameters`), and ``held`` (which overrides them)."""
+    from ..logs import load_condition
+
+    condition = load_condition(folder, loader)
+    identified = Parameters.load(params_file)
+    keep = {**undetermined_parameters(params_file), **held_entries(held)}
+    table = read_table(experiment_csv)
+    E = identified_points.get("E", {}).get("u_c")
+    result = analyse(condition, identified, table, experiment_summary, E,
+                     DiscrepancySettings.from_mapping(settings), held=keep)
+    write_outputs(result, document, extended_table)
+    return result

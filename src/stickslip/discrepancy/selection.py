@@ -1,0 +1,220 @@
+"""Forward selection of causes by held-out gain: each candidate tested against a base
+model (Wilcoxon over test units), its signature, the verdict (:func:`diagnose`)."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy.stats import wilcoxon
+
+from .candidates import ACTS_IN, CANDIDATES, NONE, NONLINEAR_BOUNDS, SHAPE, UNEXPLAINED, Model
+from .fitting import PAPER_PARAMETERS, Fit, Fitter, cluster_covariance, lstsq_scaled
+from .observations import BLOCKS, Observations
+from .settings import DiscrepancySettings
+
+log = logging.getLogger(__name__)
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass
+class Test:
+    """One candidate (or the generic terms) tested against a base model."""
+
+    candidate: str
+    base: str
+    gain: float  # median over runs of the relative drop of the held-out sum of squares
+    p_value: float
+    signature: bool
+    signature_note: str
+    significant: bool
+    fit: Fit
+    held_out: FloatArray
+
+    def to_dict(self, alpha: float, min_gain: float) -> dict[str, Any]:
+        return {"candidate": self.candidate, "against": self.base,
+                "statistic": {"held_out_gain": self.gain, "wilcoxon_p": self.p_value},
+                "threshold": {"held_out_gain": min_gain, "wilcoxon_p": alpha},
+                "signature": self.signature, "signature_note": self.signature_note,
+                "significant": self.significant}
+
+
+def signature_holds(candidate: str, fitter: Fitter, base: Model, fit: Fit) -> tuple[bool, str]:
+    """The physics a candidate must show besides a held-out gain (``fit``: base + candidate
+    on every run)."""
+    if candidate == "string_damping":
+        # Fitted in either equation alone, c must be positive (dissipative) and both agree.
+        c_u = _c_in_block(fitter, fit, "upper")
+        c_l = _c_in_block(fitter, fit, "lower")
+        ok = (c_u[0] > 2 * c_u[1] and c_l[0] > 2 * c_l[1]
+              and abs(c_u[0] - c_l[0]) < 3 * math.hypot(c_u[1], c_l[1]))
+        note = (f"c_theta from the upper equation {c_u[0]:.3g} +- {c_u[1]:.2g}, from the lower "
+                f"{c_l[0]:.3g} +- {c_l[1]:.2g} N m s/rad (both > 0 and agreeing: "
+                f"{'yes' if ok else 'no'})")
+        return ok, note
+    if candidate == "dwell_stiction":
+        g, s = fit.value("dwell_gain"), fit.standard_error("dwell_gain")
+        ok = g > 2 * s
+        return ok, (f"static friction grows with stick time by {g:.3g} +- {s:.2g} N m "
+                    f"(> 0: {'yes' if ok else 'no'})")
+    if candidate == "frictional_memory":
+        tau = fit.value("log_tau_m")
+        lo_b, hi_b = NONLINEAR_BOUNDS["log_tau_m"]
+        ok = 1.5 * lo_b < tau < hi_b / 1.5
+        return ok, f"lag {tau:.3g} s (inside its search range: {'yes' if ok else 'no'})"
+    return True, ""
+
+
+def _c_in_block(fitter: Fitter, fit: Fit, block: str) -> tuple[float, float]:
+    """``c_theta`` and its standard error from one equation alone (the other's c column off)."""
+    names, Aw, yw, blocks, sizes, _, _ = fitter.system(fit.model, fit.nl)
+    k = names.index("c_theta")
+    other = blocks.index("lower" if block == "upper" else "upper")
+    first = int(sum(sizes[:other]))
+    Aw[first:first + sizes[other], k] = 0.0
+    x = lstsq_scaled(Aw, yw)
+    cov = cluster_covariance(Aw, Aw @ x - yw, fitter.row_runs())
+    return float(x[k]), float(math.sqrt(max(cov[k, k], 0.0)))
+
+
+def _held_out_test(base_held: FloatArray, held: FloatArray) -> tuple[float, float]:
+    """Median relative gain over test units, ``(base - new) / base``, and the one-sided
+    Wilcoxon p of the symmetric gains ``(base - new) / (base + new)`` in [-1, 1]: relative, so
+    that a run no model predicts from the others (the only run in one direction, say) does not
+    swamp the rest, and bounded both ways, so that one unit made much worse counts as one."""
+    ok = (base_held + held) > 0
+    gain = float(np.median((base_held[ok] - held[ok]) / np.maximum(base_held[ok], 1e-300))
+                 ) if ok.any() else 0.0
+    sym = (base_held[ok] - held[ok]) / (base_held[ok] + held[ok])
+    nz = sym[sym != 0]
+    p = float(wilcoxon(nz, alternative="greater").pvalue) if nz.size >= 6 else 1.0
+    return gain, p
+
+
+def _compare(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
+             settings: DiscrepancySettings) -> Test:
+    model = base.with_(candidate)
+    fit = fitter.fit(model, covariance=candidate != "generic")
+    held = fitter.cross_validate(model, settings.folds, fit.nl)
+    if candidate == "generic":
+        # Structure anywhere: each block tested on its own, at alpha / 3.
+        tests = [_held_out_test(base_held[:, k], held[:, k]) for k in range(len(BLOCKS))]
+        k = int(np.argmin([p for _, p in tests]))
+        gain, p = tests[k]
+        p = min(1.0, p * len(BLOCKS))
+        sig_ok, note = True, f"strongest in the {BLOCKS[k]} equations"
+    else:
+        cols = [BLOCKS.index(b) for b in ACTS_IN[candidate]]
+        gain, p = _held_out_test(base_held[:, cols].sum(axis=1), held[:, cols].sum(axis=1))
+        sig_ok, note = signature_holds(candidate, fitter, base, fit)
+    significant = p < settings.alpha and gain > settings.min_gain and sig_ok
+    log.info("%s vs %s: held-out gain %.4f, Wilcoxon p %.2e, signature %s -> %s", candidate,
+             base.name, gain, p, sig_ok, "significant" if significant else "not significant")
+    return Test(candidate, base.name, gain, p, sig_ok, note, significant, fit, held)
+
+
+@dataclass
+class Diagnosis:
+    """The verdict of one condition and everything it rests on."""
+
+    condition: str
+    verdict: list[str]
+    residual_structure: bool
+    tests: list[Test]  # every test, in the order run
+    nominal: Fit
+    extended: Fit
+    nominal_held_out: FloatArray
+    extended_held_out: FloatArray
+    fitter: Fitter
+    settings: DiscrepancySettings
+
+    @property
+    def causes(self) -> list[str]:
+        return [v for v in self.verdict if v in CANDIDATES]
+
+
+def held_entries(held: Mapping[str, float | Mapping[str, Any]] | None,
+                 source: str = "caller") -> dict[str, dict[str, Any]]:
+    """Parameters to hold, normalised to ``name -> {"value", "reason", "source"}``: each given
+    as a number or as a ``params.json`` entry (``value``, ``reason``, ``held_at``)."""
+    out: dict[str, dict[str, Any]] = {}
+    for name, entry in (held or {}).items():
+        if name not in PAPER_PARAMETERS:
+            raise ValueError(f"held parameter {name!r}: the diagnosis fits only "
+                             f"{', '.join(PAPER_PARAMETERS)}")
+        if isinstance(entry, Mapping):
+            value, reason = entry.get("value"), entry.get("reason") or "undetermined"
+            if entry.get("held_at"):
+                reason = f"{reason} (held at {entry['held_at']})"
+            src = entry.get("source", source)
+        else:
+            value, reason, src = entry, "held by the caller", source
+        try:
+            value = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise ValueError(f"held parameter {name!r}: value {value!r} is not a number"
+                             ) from None
+        if not math.isfinite(value) or (name in SHAPE and value <= 0):
+            raise ValueError(f"held parameter {name!r}: value {value!r} is not valid")
+        out[name] = {"value": value, "reason": str(reason), "source": src}
+    return out
+
+
+def undetermined_parameters(params_file: str | Path) -> dict[str, dict[str, Any]]:
+    """The entries of a ``params.json`` with ``"status": "undetermined"`` (parameters the
+    identification found the data do not determine), as :func:`held_entries`."""
+    data = json.loads(Path(params_file).read_text())
+    body = data.get("parameters", data) if isinstance(data, dict) else {}
+    return held_entries({n: e for n, e in body.items() if isinstance(e, Mapping)
+                         and e.get("status") == "undetermined" and n in PAPER_PARAMETERS},
+                        source="params.json")
+
+
+def diagnose(obs: Observations, start: Mapping[str, float],
+             settings: DiscrepancySettings | None = None, *,
+             held: Mapping[str, float | Mapping[str, Any]] | None = None) -> Diagnosis:
+    """Forward selection of causes by held-out gain (module docstring).
+
+    ``start``: the identified parameters (``omega_sl``, ``delta_sl`` start the shape fit; the
+    others are the values of what the design does not determine); ``held``: parameters kept at
+    their values in every fit (:func:`held_entries`).
+    """
+    settings = settings or DiscrepancySettings()
+    fitter = Fitter(obs, start, held_entries(held))
+    base = Model()
+    base_fit = fitter.nominal
+    base_held = fitter.cross_validate(base, settings.folds, base_fit.nl)
+    nominal_held = base_held
+    tests: list[Test] = []
+    selected: list[str] = []
+    while len(selected) < settings.max_causes:
+        round_tests = [_compare(fitter, base, base_held, c, settings)
+                       for c in CANDIDATES if c not in selected]
+        tests += round_tests
+        winners = [t for t in round_tests if t.significant]
+        if not winners:
+            break
+        # Gains are tested in the blocks a candidate acts in, but compared on all blocks: a
+        # look-alike may gain in one block as much as the true cause, not in all.
+        best = max(winners, key=lambda t: _held_out_test(base_held.sum(axis=1),
+                                                         t.held_out.sum(axis=1))[0])
+        selected.append(best.candidate)
+        base, base_fit, base_held = best.fit.model, best.fit, best.held_out
+    residual = False
+    if settings.generic:
+        g = _compare(fitter, base, base_held, "generic", settings)
+        tests.append(g)
+        residual = g.significant
+    if selected:
+        verdict = [c for c in CANDIDATES if c in selected]
+    else:
+        verdict = [UNEXPLAINED] if residual else [NONE]
+    return Diagnosis(obs.condition, verdict, residual, tests, fitter.nominal, base_fit,
+                     nominal_held, base_held, fitter, settings)
