@@ -214,7 +214,7 @@ def one_direction(tmp_path_factory):
     """Memory hidden in logs without negative-voltage runs, ``dT_su``, ``db_u`` held as the
     identification marks them in params.json, analysed with the simulator replaced by a
     recorder of the models it is handed (the measured experiment stands in for their
-    simulations)."""
+    simulations); the result, the models handed, where, and the condition."""
     strength, seed = draw("frictional_memory")
     spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect("frictional_memory", strength))
     cond = Condition(INFO, tuple(r.run for r in rig.record_condition(
@@ -243,11 +243,11 @@ def one_direction(tmp_path_factory):
                            D.DiscrepancySettings(), held=held)
     where = (f"one direction, frictional_memory {strength:.4g}, rig seed {seed} "
              f"(STICKSLIP_TEST_SEED={SESSION_SEED})")
-    return result, handed, where
+    return result, handed, where, cond
 
 
 def test_one_direction_holds_the_asymmetry_and_simulates_only_valid_models(one_direction):
-    result, handed, where = one_direction
+    result, handed, where, _ = one_direction
     doc = result.document
     for name in ("dT_su", "db_u"):
         assert doc["held"][name]["source"] == "params.json", (where, doc["held"])
@@ -272,7 +272,7 @@ def test_one_direction_holds_the_asymmetry_and_simulates_only_valid_models(one_d
 def test_one_direction_design_finds_the_asymmetry_on_its_own(one_direction):
     """Without params.json's entries the stage itself finds that the data do not determine
     ``dT_su``, ``db_u`` (identical columns) and holds them, symmetric."""
-    result, _, where = one_direction
+    result, _, where, _ = one_direction
     fitter = D.Fitter(result.diagnosis.fitter.obs, {"omega_sl": 1.0, "delta_sl": 1.5})
     for name in ("dT_su", "db_u"):
         entry = fitter.held[name]
@@ -281,9 +281,45 @@ def test_one_direction_design_finds_the_asymmetry_on_its_own(one_direction):
     assert fitter.identifiability["smallest_singular_values"][-1] >= D.SINGULAR_THRESHOLD
 
 
+def test_figures_are_drawn_from_the_result_files(one_direction, tmp_path):
+    """What the figures show is in the result files (one evidence row per equation, the time
+    series of each source), and the figures are drawn from those files alone."""
+    from stickslip.discrepancy import evidence as E
+    from stickslip.report import discrepancy as R
+    from stickslip.report.style import save_figure
+
+    result, _, where, condition = one_direction
+    paths = {k: tmp_path / f"{k}.csv" for k in ("evidence", "timeseries")}
+    D.write_outputs(result, str(tmp_path / "discrepancy.json"), str(tmp_path / "ext.csv"))
+    E.write_figure_data(result, condition, paths["evidence"], paths["timeseries"])
+    doc = json.loads((tmp_path / "discrepancy.json").read_text())
+    evidence, series = E.read_evidence(paths["evidence"]), E.read_timeseries(paths["timeseries"])
+    assert list(evidence.columns) == list(E.EVIDENCE_COLUMNS)
+    assert evidence.block.value_counts().to_dict() == {b: n for b, n in doc["equations"].items()
+                                                       if n}, where
+    assert set(evidence.evidence_for) == {result.diagnosis.causes[0]}
+    assert set(series.source) == set(E.TIMESERIES_SOURCES), where
+    extended = pd.read_csv(tmp_path / "ext.csv")
+    # a stand-in identified diagram and experiment: one equilibrium, one periodic orbit
+    table = pd.DataFrame([
+        {"branch": "eq", "kind": "equilibrium", "u_c": 3.0, "omega_max": 4.0, "omega_min": 4.0,
+         "omega_eq": 4.0, "period": math.nan, "stable": True, "orbit": "", "label": ""},
+        {"branch": "p1", "kind": "periodic", "u_c": 1.0, "omega_max": 2.5, "omega_min": 0.0,
+         "omega_eq": math.nan, "period": 3.0, "stable": True, "orbit": "stick_slip",
+         "label": ""}]).reindex(columns=list(DIAGRAM_COLUMNS))
+    measured = pd.DataFrame({"u_c": [1.0, 3.0], "regime": ["stick_slip", "equilibrium"],
+                             "omega_mean": [1.0, 4.0], "omega_max": [2.4, 4.0],
+                             "omega_min": [0.0, 4.0], "period": [3.1, math.nan]})
+    for name, fig in (("evidence", R.plot_evidence(doc, evidence)),
+                      ("diagram", R.plot_before_after(doc, extended, table, {}, measured)),
+                      ("timeseries", R.plot_timeseries_comparison(doc, series))):
+        save_figure(fig, tmp_path / f"{name}.png")
+        assert (tmp_path / f"{name}.png").stat().st_size > 0
+
+
 def test_a_model_that_cannot_be_valid_is_not_simulated(one_direction):
     """A fit with no valid model near it is reported, not raised."""
-    result, _, _ = one_direction
+    result, _, _, _ = one_direction
     d = result.diagnosis
     bad = dataclasses.replace(d.nominal, physical={**d.nominal.physical, "J_A": -0.01})
     model, reason = D.valid_model(d.fitter, bad, NOMINAL, [])

@@ -79,9 +79,10 @@ PARAMETER_SET_RULES = {
 #: Per condition, figures drawn from finished results (stickslip.report): rerun exactly when
 #: the job whose results they draw does (:data:`DRAWN_FROM`), never for a change of the science
 #: alone.
-FIGURE_RULES = {"plot_experiment", "plot_friction_fit"}
+FIGURE_RULES = {"plot_experiment", "plot_friction_fit", "plot_discrepancy"}
 DRAWN_FROM = {"plot_experiment": "analyse_steady_states",
-              "plot_friction_fit": "write_identified_model"}
+              "plot_friction_fit": "write_identified_model",
+              "plot_discrepancy": "diagnose_discrepancy"}
 #: A class may name a rule of a stage not (yet) in the workflow; only the workflow's rules count.
 CLASSES = (DATA_RULES, JOINT_RULES, IDENTIFIED_RULES, REPORT_RULES, PARAMETER_SET_RULES,
            FIGURE_RULES)

@@ -1,5 +1,6 @@
 # Discrepancy stage ([discrepancy]): what the identified model gets wrong, per condition; the
-# named cause's extension and its gain (stickslip.discrepancy).
+# named cause's extension and its gain (stickslip.discrepancy); its figures drawn from the
+# result files (stickslip.report.discrepancy), its section.
 
 REPORT_SECTIONS.append("discrepancy")
 
@@ -12,11 +13,39 @@ rule diagnose_discrepancy:
         experiment="results/conditions/{condition}/experiment.csv",
         experiment_summary="results/conditions/{condition}/experiment_summary.json",
         points="results/conditions/{condition}/points.json",
-        continuation="results/conditions/{condition}/continuation.csv",
         sources=script_sources("diagnose_discrepancy"),
     output:
         document="results/conditions/{condition}/discrepancy.json",
         extended="results/conditions/{condition}/extended/continuation.csv",
+        evidence="results/conditions/{condition}/discrepancy_evidence.csv",
+        timeseries="results/conditions/{condition}/discrepancy_timeseries.csv",
+    log:
+        "logs/conditions/{condition}/diagnose_discrepancy.log",
+    benchmark:
+        "benchmarks/out/diagnose_discrepancy/{condition}.tsv"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    params:
+        folder=condition_folder,
+        loader=loader_settings(),
+        settings=config["discrepancy"],
+    script:
+        "../scripts/diagnose_discrepancy.py"
+
+
+rule plot_discrepancy:
+    input:
+        document="results/conditions/{condition}/discrepancy.json",
+        extended="results/conditions/{condition}/extended/continuation.csv",
+        evidence="results/conditions/{condition}/discrepancy_evidence.csv",
+        timeseries="results/conditions/{condition}/discrepancy_timeseries.csv",
+        experiment="results/conditions/{condition}/experiment.csv",
+        points="results/conditions/{condition}/points.json",
+        continuation="results/conditions/{condition}/continuation.csv",
+        sources=script_sources("plot_discrepancy"),
+    output:
         evidence=report(
             "results/conditions/{condition}/figures/discrepancy_evidence.png",
             category="Discrepancy",
@@ -36,19 +65,13 @@ rule diagnose_discrepancy:
             labels={"condition": "{condition}", "figure": "time series"},
         ),
     log:
-        "logs/conditions/{condition}/diagnose_discrepancy.log",
-    benchmark:
-        "benchmarks/out/diagnose_discrepancy/{condition}.tsv"
+        "logs/conditions/{condition}/plot_discrepancy.log",
     threads: 1
     resources:
-        mem_mb=3000,
-        runtime=30,
-    params:
-        folder=condition_folder,
-        loader=loader_settings(),
-        settings=config["discrepancy"],
+        mem_mb=1000,
+        runtime=5,
     script:
-        "../scripts/diagnose_discrepancy.py"
+        "../scripts/plot_discrepancy.py"
 
 
 rule build_discrepancy_section:

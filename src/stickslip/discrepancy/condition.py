@@ -31,6 +31,7 @@ from .candidates import (
     Model,
     extension_parameters,
 )
+from .evidence import write_figure_data
 from .fitting import NUISANCE_UNITS, PAPER_PARAMETERS, Fit, Fitter
 from .gain import SimulationModel, diagram_errors, simulated_experiment, sweep_diagram, valid_model
 from .observations import BLOCKS, observations
@@ -280,10 +281,12 @@ def write_outputs(result: ConditionDiscrepancy, document: str, extended_table: s
 def run_condition(folder: str, loader: Mapping[str, Any], params_file: str, experiment_csv: str,
                   experiment_summary: Mapping[str, Any],
                   identified_points: Mapping[str, Any], settings: Mapping[str, Any] | None,
-                  document: str, extended_table: str, *,
+                  document: str, extended_table: str, evidence: str, timeseries: str, *,
                   held: Mapping[str, float | Mapping[str, Any]] | None = None
                   ) -> ConditionDiscrepancy:
-    """What the ``diagnose_discrepancy`` rule runs: load, :func:`analyse`, write.
+    """What the ``diagnose_discrepancy`` rule runs: load, :func:`analyse`, write the documents
+    (:func:`write_outputs`) and what the figures show (``evidence``, ``timeseries``:
+    :func:`stickslip.discrepancy.evidence.write_figure_data`).
 
     Held in every fit: the parameters ``params_file`` marks ``"status": "undetermined"``
     (:func:`undetermined_parameters`), and ``held`` (which overrides them)."""
@@ -297,4 +300,5 @@ def run_condition(folder: str, loader: Mapping[str, Any], params_file: str, expe
     result = analyse(condition, identified, table, experiment_summary, E,
                      DiscrepancySettings.from_mapping(settings), held=keep)
     write_outputs(result, document, extended_table)
+    write_figure_data(result, condition, evidence, timeseries)
     return result

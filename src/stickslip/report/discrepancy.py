@@ -1,63 +1,53 @@
-"""The report's "What the model gets wrong" section and the discrepancy figures."""
+"""The report's "What the model gets wrong" section and the discrepancy figures, drawn from the
+result files of ``diagnose_discrepancy`` (``discrepancy.json``, ``discrepancy_evidence.csv``,
+``discrepancy_timeseries.csv``, ``extended/continuation.csv``; :mod:`stickslip.discrepancy`)."""
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 import pandas as pd
 
-from ..discrepancy import CANDIDATES, ConditionDiscrepancy, Fit, Fitter
-from ..experiment import analyse_run
-from ..logs import Condition
 from ..model import StribeckViscous
-from ..results import VIBRATING
+from ..results import ORBIT_SLIP, ORBIT_STICK_SLIP
+from .diagrams import plot_experiment_overlay
+from .html import Section, details, figure_html, html_table, paragraph
+from .style import COLORS, new_figure, style
+from .style import label as axis_label
 
-log = logging.getLogger(__name__)
-FloatArray = npt.NDArray[np.float64]
-
-
-def _window_torque(fitter: Fitter, fit: Fit, block: str) -> tuple[FloatArray, FloatArray]:
-    """Per window of ``block``: the residual torque (N m, phi-weighted mean) of ``fit``, and
-    the window's phi-weight ``I0``."""
-    blk = getattr(fitter.obs, block)
-    I0 = blk.fixed["_I0"]
-    return fit.residuals[block] / fitter.weights[block] / I0, I0
+#: The sources of ``discrepancy_timeseries.csv`` and how each is drawn (colour, line width).
+TIMESERIES_STYLE: dict[str, tuple[str, float]] = {
+    "measured": ("measured", 2.5), "identified model": ("model", 0.8),
+    "extended model": ("lower", 0.8)}
 
 
-def plot_evidence(result: ConditionDiscrepancy):
-    """The evidence for the verdict, from the nominal model's residuals: (a) the structure the
-    named (or, with no name, the strongest) candidate explains in slip, (b) the break-away
-    torque against the preceding stick time, measured and as the candidate predicts it."""
-    from .style import COLORS, new_figure, style
-    from .style import label as axis_label
-
-    d = result.diagnosis
-    f, obs = d.fitter, d.fitter.obs
-    first = [t for t in d.tests if t.base == "nominal" and t.candidate in CANDIDATES]
-    name = d.causes[0] if d.causes else max(first, key=lambda t: t.gain).candidate
-    cand = next(t for t in first if t.candidate == name).fit
-    v = f.values(d.nominal)
-    lo, up = obs.lower, obs.upper
-    I0 = lo.fixed["_I0"]
-    omega = lo.fixed["b_l"] / I0  # phi-weighted mean velocity of each window
-    mid = lo.sample[lo.starts + np.diff(np.append(lo.starts, lo.sample.size)) // 2]
-    r, _ = _window_torque(f, d.nominal, "lower")
+def plot_evidence(document: Mapping[str, Any], evidence: pd.DataFrame):
+    """The evidence for the verdict, from the nominal model's residuals
+    (``discrepancy_evidence.csv``): (a) the structure the named (or, with no name, the
+    strongest) candidate explains in slip, (b) the break-away torque against the preceding
+    stick time, measured and as the candidate predicts it."""
+    v = {n: float(e["value"]) for n, e in document["nominal_refit"].items()}
+    names = evidence["evidence_for"].dropna()
+    name = str(names.iloc[0]) if len(names) else ""
+    lo = evidence[evidence.block == "lower"]
+    up = evidence[evidence.block == "upper"]
+    bk = evidence[evidence.block == "breakaway"]
+    omega, r = lo.omega_l.to_numpy(float), lo.residual.to_numpy(float)
     dot = {"linestyle": "none", "marker": ".", "ms": 2}
     with style():
         fig, axes = new_figure(1, 2)
         ax0, ax1 = axes[0]
         ylabel = axis_label("residual torque of the nominal model", "N m")
         if name == "frictional_memory":
-            measured = -(v["J_A"] * lo.fixed["J_A"] + v["k_theta"] * lo.fixed["k_theta"]) / I0
-            acc = lo.fixed["J_A"] / I0
+            measured = lo.friction_torque.to_numpy(float)
+            acc = lo.omega_l_dot.to_numpy(float)
             for sel, lab, col in ((acc > 0, "accelerating", COLORS["lower"]),
                                   (acc <= 0, "decelerating", COLORS["upper"])):
                 ax0.plot(omega[sel], measured[sel], color=col, label=lab, **dot)
-            grid = np.linspace(1e-3, max(float(np.max(np.abs(omega))), 0.5), 300)
+            top = float(np.max(np.abs(omega))) if omega.size else 0.0
+            grid = np.linspace(1e-3, max(top, 0.5), 300)
             law = StribeckViscous(v["T_sl"], v["T_cl"], v["omega_sl"], v["delta_sl"], v["b_l"])
             ax0.plot(grid, law.T_c(grid), color=COLORS["model"], label="nominal fit")
             ax0.plot(-grid, -law.T_c(grid), color=COLORS["model"])
@@ -65,19 +55,17 @@ def plot_evidence(result: ConditionDiscrepancy):
                 "friction torque $T_{fl}$", "N m")
             x_unit, title = "rad/s", "(a) friction-velocity loops"
         elif name == "position_friction":
-            ax0.plot(np.mod(obs.theta_l[mid], 2 * np.pi), r, color=COLORS["lower"], **dot)
+            ax0.plot(lo.theta_l, r, color=COLORS["lower"], **dot)
             x_label, x_unit = r"lower-disc angle $\theta_l$ mod $2\pi$", "rad"
             title = "(a) slip residual against angle"
         elif name == "thermal_drift":
-            ax0.plot(obs.t[mid] / 60.0, r, color=COLORS["lower"], **dot)
+            ax0.plot(lo.t / 60.0, r, color=COLORS["lower"], **dot)
             x_label, x_unit, title = "time, runs in recorded order", "min", \
                 "(a) slip residual against time"
         elif name == "string_damping":
-            ru, _ = _window_torque(f, d.nominal, "upper")
-            ax0.plot(lo.fixed["_alpha_dot"] / I0, r, color=COLORS["lower"],
-                     label="lower equation", **dot)
-            ax0.plot(up.fixed["_alpha_dot"] / up.fixed["_I0"], ru, color=COLORS["upper"],
-                     label="upper equation", **dot)
+            ax0.plot(lo.alpha_dot, r, color=COLORS["lower"], label="lower equation", **dot)
+            ax0.plot(up.alpha_dot, up.residual, color=COLORS["upper"], label="upper equation",
+                     **dot)
             x_label, x_unit = r"string twist rate $\dot\alpha$", "rad/s"
             title = "(a) residuals against twist rate"
         else:
@@ -89,43 +77,35 @@ def plot_evidence(result: ConditionDiscrepancy):
         ax0.set_title(title, loc="left")
         if ax0.get_legend_handles_labels()[0]:
             ax0.legend(loc="best", markerscale=4)
-        bk = obs.breakaway
-        if bk.size:
-            T_b = -bk.fixed["k_theta"] * v["k_theta"] - bk.fixed["nu"] * v["nu"]
-            t_s = np.maximum(obs.stick_time, 1e-3)
-            ax1.plot(t_s, T_b, "o", ms=3, fillstyle="none", color=COLORS["measured"],
-                     label="measured")
-            pred = T_b + (cand.residuals["breakaway"] - d.nominal.residuals["breakaway"]
-                          ) / f.weights["breakaway"]
-            ax1.plot(t_s, T_b + d.nominal.residuals["breakaway"] / f.weights["breakaway"],
-                     "+", ms=4, color=COLORS["model"], label="nominal model", linestyle="none")
-            ax1.plot(t_s, pred, ".", ms=3, color=COLORS["lower"], label=f"with {name}",
+        if len(bk):
+            t_s = np.maximum(bk.stick_time.to_numpy(float), 1e-3)
+            ax1.plot(t_s, bk.breakaway_torque, "o", ms=3, fillstyle="none",
+                     color=COLORS["measured"], label="measured")
+            ax1.plot(t_s, bk.nominal, "+", ms=4, color=COLORS["model"], label="nominal model",
                      linestyle="none")
+            ax1.plot(t_s, bk.candidate, ".", ms=3, color=COLORS["lower"],
+                     label=f"with {name}", linestyle="none")
             ax1.set_xscale("log")
             ax1.legend(loc="best")
         ax1.set_xlabel(axis_label("preceding stick time $t_s$", "s"))
         ax1.set_ylabel(axis_label("break-away torque", "N m"))
         ax1.set_title("(b) break-away torque", loc="left")
-        fig.suptitle(f"{obs.condition}: evidence for {name}")
+        fig.suptitle(f"{document['condition']}: evidence for {name}")
     return fig
 
 
-def plot_before_after(result: ConditionDiscrepancy, identified_table: pd.DataFrame,
-                      identified_points: Mapping[str, Any], experiment_table: pd.DataFrame):
-    """The identified model's diagram (path following, lines) and the extended model's (sweep,
-    markers) over the experiment's."""
-    from .diagrams import plot_experiment_overlay
-
+def plot_before_after(document: Mapping[str, Any], extended: pd.DataFrame,
+                      identified_table: pd.DataFrame, identified_points: Mapping[str, Any],
+                      experiment_table: pd.DataFrame):
+    """The identified model's diagram (path following, lines; ``continuation.csv``) and the
+    extended model's (sweep, markers; ``extended/continuation.csv``) over the experiment's."""
     fig = plot_experiment_overlay(identified_table, identified_points, experiment_table,
-                                  title=f"{result.document['condition']}: diagram before "
+                                  title=f"{document['condition']}: diagram before "
                                   "(identified model, lines) and after (extended, dots)")
-    ext = result.extended_table
-    if ext is not None and len(ext):
+    if len(extended):
         ax_d, ax_p = fig.axes[0], fig.axes[1]
-        from .style import COLORS
-
-        vib = ext[ext.kind.isin(["stick_slip", "slip"])]
-        eq = ext[~ext.kind.isin(["stick_slip", "slip"])]
+        orbit = extended.kind.isin([ORBIT_STICK_SLIP, ORBIT_SLIP])
+        vib, eq = extended[orbit], extended[~orbit]
         mk = {"linestyle": "none", "color": COLORS["upper"], "ms": 3}
         handles = ax_d.plot(vib.u_c, vib.omega_max, marker=".",
                             label="extended model: vibration (max, min)", **mk)
@@ -137,45 +117,32 @@ def plot_before_after(result: ConditionDiscrepancy, identified_table: pd.DataFra
     return fig
 
 
-def plot_timeseries_comparison(result: ConditionDiscrepancy, condition: Condition,
-                               count: int = 3):
-    """Measured lower-disc velocity of a few vibrating steady-state runs from rest (low, middle,
-    high ``u_c``), with the identified (before) and the extended (after) model's simulation of
-    the same logged voltage: the last 20 s of each."""
-    from .style import COLORS, new_figure, style
-    from .style import label as axis_label
-
-    before = {st.run: st for st in result.simulated["before"].states} \
-        if "before" in result.simulated else {}
-    after = {st.run: st for st in result.simulated["after"].states} \
-        if "after" in result.simulated else {}
-    runs = [r for r in condition.steady_state_runs if r.start == "rest"]
-    measured = [analyse_run(r) for r in runs]
-    vib = [m for m in measured if m.regime in VIBRATING] or measured
-    pick = [vib[int(i)] for i in np.unique(np.linspace(0, len(vib) - 1, min(count, len(vib)))
-                                            .round())] if vib else []
+def plot_timeseries_comparison(document: Mapping[str, Any], timeseries: pd.DataFrame):
+    """Measured lower-disc velocity of a few vibrating steady-state runs from rest, with the
+    identified (before) and the extended (after) model's simulation of the same logged voltage
+    (``discrepancy_timeseries.csv``: the last 20 s of each)."""
+    runs = list(dict.fromkeys(timeseries.run))
     with style():
-        fig, axes = new_figure(max(len(pick), 1), 1, sharex=False)
-        fig.set_size_inches(7.2, 1.8 * max(len(pick), 1) + 0.6)
-        for ax, m in zip(axes[:, 0], pick, strict=False):
-            for st, lab, col, lw in ((m, "measured", COLORS["measured"], 2.5),
-                                     (before.get(m.run), "identified model", COLORS["model"],
-                                      0.8),
-                                     (after.get(m.run), "extended model", COLORS["lower"], 0.8)):
-                if st is None or st.t.size == 0:
-                    continue
-                keep = st.t >= st.t[-1] - 20.0
-                ax.plot(st.t[keep], st.omega_l[keep], color=col, lw=lw, label=lab)
-            ax.set_title(f"{m.run}: $u_c$ = {m.u_c:g} V", loc="left", fontsize=8)
+        fig, axes = new_figure(max(len(runs), 1), 1, sharex=False)
+        fig.set_size_inches(7.2, 1.8 * max(len(runs), 1) + 0.6)
+        for ax, run in zip(axes[:, 0], runs, strict=False):
+            of_run = timeseries[timeseries.run == run]
+            for source, (color, lw) in TIMESERIES_STYLE.items():
+                part = of_run[of_run.source == source]
+                if len(part):
+                    ax.plot(part.t, part.omega_l, color=COLORS[color], lw=lw, label=source)
+            ax.set_title(f"{run}: $u_c$ = {float(of_run.u_c.iloc[0]):g} V", loc="left",
+                         fontsize=8)
             ax.set_ylabel(axis_label(r"$\omega_l$", "rad/s"))
         axes[-1, 0].set_xlabel(axis_label("time in the run", "s"))
-        if pick:
+        if runs:
             axes[0, 0].legend(loc="upper right", fontsize=7)
-        fig.suptitle(f"{condition.id}: time series, measured and simulated", fontsize=10)
+        fig.suptitle(f"{document['condition']}: time series, measured and simulated",
+                     fontsize=10)
     return fig
 
 
-def _errors_table(doc: Mapping[str, Any]) -> pd.DataFrame:
+def errors_table(doc: Mapping[str, Any]) -> pd.DataFrame:
     """Before/after (and held-out) errors as rows of a table."""
     cols = {}
     de = doc.get("diagram_errors", {})
@@ -197,7 +164,7 @@ def _errors_table(doc: Mapping[str, Any]) -> pd.DataFrame:
     return pd.DataFrame(cols)
 
 
-def _tests_table(doc: Mapping[str, Any]) -> pd.DataFrame:
+def tests_table(doc: Mapping[str, Any]) -> pd.DataFrame:
     return pd.DataFrame([{
         "candidate": t["candidate"], "against": t["against"],
         "held-out gain [-]": t["statistic"]["held_out_gain"],
@@ -210,8 +177,6 @@ def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str,
     """The report's "What the model gets wrong" section: per condition the verdict in a
     sentence, the evidence of the winning candidate, the diagram before and after, the tests
     and the errors."""
-    from .html import Section, details, figure_html, html_table, paragraph
-
     blocks = [paragraph(
         "Where the identified model disagrees with the measurements, and why. Each candidate "
         "cause (friction varying with the lower disc's angle, frictional memory, dwell-time "
@@ -240,12 +205,12 @@ def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str,
                figure_html(figs["timeseries"], caption="Time series: measured lower-disc "
                            "velocity and the models' simulations of the same logged voltage.",
                            alt=f"time series, {c}")]
-        errors = _errors_table(doc)
+        errors = errors_table(doc)
         if not errors.empty:
             sub.append(html_table(errors, index=True, caption="Errors against the experiment "
                                   "(simulated steady-state runs through the experiment's "
                                   "analysis); held out: fitted on the identification runs only"))
-        sub.append(details("Tests of the forward selection", html_table(_tests_table(doc))))
+        sub.append(details("Tests of the forward selection", html_table(tests_table(doc))))
         if doc.get("held"):
             held = pd.DataFrame([{"parameter": n, **e} for n, e in doc["held"].items()])
             sub.append(html_table(held, caption="Held in every fit (not determined by these "
