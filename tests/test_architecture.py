@@ -20,7 +20,8 @@ SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 
 #: The science: compute and read/write result files; never draw, never render.
 SCIENCE = ("model", "simulate", "thresholds", "logs", "signals", "weakform", "identify",
-           "experiment", "continuation", "discrepancy", "rig", "results", "config", "workflow")
+           "experiment", "continuation", "discrepancy", "effects", "rig", "results", "config",
+           "workflow")
 #: What the science must not import.
 PRESENTATION = ("matplotlib", "jinja2", "stickslip.report")
 

@@ -36,7 +36,8 @@ It is the model of :mod:`stickslip.simulate` plus what a real laboratory adds:
     ``motor_lag``          the motor torque follows the voltage with a first-order lag of time
                            constant ``strength`` [s] (armature inductance, amplifier bandwidth):
                            an effect outside the candidates of :mod:`stickslip.discrepancy`
-    The equations are those of :class:`stickslip.model.ExtendedStribeck`.
+    The equations are those of :class:`stickslip.model.ExtendedStribeck`; each effect is declared
+    once, with its parameters and its form here, in :mod:`stickslip.effects`.
 
 Everything is deterministic given the seed: each condition draws from its own generator,
 seeded by the global seed and the condition's id. The ground truth (parameters, effect and
@@ -64,6 +65,7 @@ import numpy.typing as npt
 import yaml
 from scipy.signal import lfilter
 
+from .effects import REGISTRY
 from .logs import ConditionInfo, Run, write_condition
 from .model import NOMINAL, ExtendedStribeck, Parameters, parameter_set
 from .signals import quantise
@@ -71,16 +73,11 @@ from .simulate import State, VoltageSchedule, simulate
 
 FloatArray = npt.NDArray[np.float64]
 
-#: Effect name -> (what ``strength`` means, unit).
+#: Effect name -> (what ``strength`` means, unit): ``none`` and the effects of
+#: :data:`stickslip.effects.REGISTRY` (their rig form, :meth:`stickslip.effects.Effect.rig_form`).
 EFFECTS: dict[str, tuple[str, str]] = {
     "none": ("no hidden effect", "-"),
-    "position_friction": ("relative amplitude of the friction ripple over one revolution", "-"),
-    "frictional_memory": ("time lag of the velocity in the Stribeck part", "s"),
-    "dwell_stiction": ("relative growth of the static friction while sticking", "-"),
-    "thermal_drift": ("viscosity drop per kelvin of oil warming", "1/K"),
-    "string_damping": ("viscous damping in the string", "N m s/rad"),
-    # Not a candidate of stickslip.discrepancy: data with it must not get a wrong name.
-    "motor_lag": ("time constant of the motor torque's response to the voltage", "s"),
+    **{name: effect.strength for name, effect in REGISTRY.items()},
 }
 
 
@@ -156,17 +153,10 @@ class Effect:
         """The true parameter set and lower-disc law with this effect built in."""
         base = params.lower_friction
         kw: dict[str, float] = {}
-        if self.name == "position_friction":
-            kw = {"ripple": self.strength, "ripple_phase": self.phase}
-        elif self.name == "frictional_memory":
-            kw = {"memory_tau": self.strength}
-        elif self.name == "dwell_stiction":
-            kw = {"dwell_gain": self.strength * base.T_sl, "dwell_tau": 2.0,
-                  "dwell_reset_tau": 0.02}
-        elif self.name == "thermal_drift":
-            kw = {"thermal_beta": self.strength, "thermal_C": 30.0, "thermal_h": 0.05}
-        elif self.name == "string_damping":
-            params = params.replace(c_theta=self.strength)
+        if self.name in REGISTRY:
+            kw, fields = REGISTRY[self.name].rig_form(self.strength, self.phase, base.T_sl)
+            if fields:
+                params = params.replace(**fields)
         return params, ExtendedStribeck.from_law(base, **kw)
 
 
@@ -241,8 +231,9 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
         commanded = VoltageSchedule.steps(item["times"], item["values"])(t)
         commanded = np.clip(quantise(commanded, q_u), lo, hi)  # DAC, amplifier limits
         applied = commanded + sensing.u_noise_V * rng.standard_normal(n)
-        if spec.effect.name == "motor_lag":
-            applied = _first_order_lag(applied, dt, spec.effect.strength)
+        if spec.effect.name in REGISTRY and REGISTRY[spec.effect.name].motor:
+            applied = _first_order_lag(applied, dt, REGISTRY[spec.effect.name].motor_lag(
+                spec.effect.strength))
         schedule = VoltageSchedule.steps(t, applied)
         res = simulate(params, schedule, t, lower=lower, initial=State(z_l=z_l))
         if not res.success:

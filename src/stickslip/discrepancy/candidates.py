@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from ..effects import REGISTRY, Constraint, Effect, candidates
 from .observations import BLOCKS, Observations
 
 if TYPE_CHECKING:
@@ -22,60 +23,48 @@ log = logging.getLogger(__name__)
 FloatArray = npt.NDArray[np.float64]
 
 
-#: The candidate causes, in the order they are reported.
-CANDIDATES: tuple[str, ...] = ("position_friction", "frictional_memory", "dwell_stiction",
-                               "thermal_drift", "string_damping")
+#: The candidate causes (:func:`stickslip.effects.candidates`), in the order they are reported.
+CANDIDATES: tuple[str, ...] = tuple(e.name for e in candidates())
 NONE, UNEXPLAINED = "none", "unexplained"
-#: The blocks of equations (module docstring), and those in which each extension acts: its
-#: held-out gain is measured there (a few hundred break-aways would drown among thousands of
-#: windows otherwise).
-ACTS_IN: dict[str, tuple[str, ...]] = {
-    "position_friction": ("lower", "breakaway"),
-    "frictional_memory": ("lower", "breakaway"),
-    "dwell_stiction": ("breakaway",),
-    "thermal_drift": ("lower", "breakaway"),
-    "string_damping": ("upper", "lower"),
-    "generic": BLOCKS,
-}
+#: The blocks of equations in which each extension acts: its held-out gain is measured there
+#: (a few hundred break-aways would drown among thousands of windows otherwise).
+ACTS_IN: dict[str, tuple[str, ...]] = {**{e.name: e.acts_in for e in candidates()},
+                                       "generic": BLOCKS}
 
 #: What each candidate's extension parameters mean, and their units.
-EXTENSION_UNITS: dict[str, dict[str, str]] = {
-    "position_friction": {"ripple": "-", "ripple_phase": "rad"},
-    "frictional_memory": {"memory_tau": "s"},
-    "dwell_stiction": {"dwell_gain": "N m", "dwell_tau": "s"},
-    "thermal_drift": {"thermal_tau": "s", "d_b_l": "N m s/rad", "d_T_cl": "N m",
-                      "d_log_omega_sl": "-", "d_T_static": "N m"},
-    "string_damping": {"c_theta": "N m s/rad"},
-}
+EXTENSION_UNITS: dict[str, dict[str, str]] = {e.name: dict(e.extension_units)
+                                              for e in candidates()}
 
 #: Plain-language names for the report.
 DESCRIPTIONS: dict[str, str] = {
-    "position_friction": "friction that varies with the lower disc's angle (normal-force ripple, "
-                         "brake-disc run-out)",
-    "frictional_memory": "frictional memory: the friction lags behind the velocity",
-    "dwell_stiction": "static friction that grows with the time the disc has stuck",
-    "thermal_drift": "friction that drifts as the oil warms with the dissipated power",
-    "string_damping": "damping in the string",
+    **{e.name: e.description for e in candidates()},
     NONE: "nothing: the nominal model is adequate",
     UNEXPLAINED: "a discrepancy that none of the candidate causes explains",
 }
 
-
-NONLINEAR_STARTS = {"log_omega_sl": None, "log_delta_sl": None, "log_tau_m": [0.03, 0.1, 0.3],
-             "log_tau_d": [0.3, 1.0, 3.0], "log_tau_th": [300.0, 3000.0]}
-NONLINEAR_BOUNDS = {"log_omega_sl": (0.01, 100.0), "log_delta_sl": (0.4, 8.0),
-              "log_tau_m": (0.003, 3.0), "log_tau_d": (0.02, 100.0),
-              "log_tau_th": (30.0, 1e6)}
-NONLINEAR_OF = {"frictional_memory": "log_tau_m", "dwell_stiction": "log_tau_d",
-          "thermal_drift": "log_tau_th"}
 #: The Stribeck shape: paper name -> the fitted logarithm; the grid the nominal fit also starts
-#: from (rad/s, -).
+#: from (rad/s, -), and its range.
 SHAPE = {"omega_sl": "log_omega_sl", "delta_sl": "log_delta_sl"}
 SHAPE_GRID = {"log_omega_sl": (0.1, 0.3, 1.0, 3.0), "log_delta_sl": (1.0, 2.0, 4.0)}
+SHAPE_BOUNDS = {"log_omega_sl": (0.01, 100.0), "log_delta_sl": (0.4, 8.0)}
+#: Every nonlinear parameter (a logarithm): the values a fit starts from (None: the shape,
+#: started as :class:`~stickslip.discrepancy.Fitter` says) and its range.
+NONLINEAR_STARTS: dict[str, tuple[float, ...] | None] = {
+    **dict.fromkeys(SHAPE_BOUNDS), **{e.nonlinear.name: e.nonlinear.starts
+                                      for e in candidates() if e.nonlinear}}
+NONLINEAR_BOUNDS: dict[str, tuple[float, float]] = {
+    **SHAPE_BOUNDS, **{e.nonlinear.name: e.nonlinear.bounds for e in candidates()
+                       if e.nonlinear}}
+#: The order in which the candidates' constraints follow the nominal ones (the rows' order
+#: changes the path of the constrained solve, so it is kept as first written); a candidate not
+#: listed follows in :data:`CANDIDATES` order.
+CONSTRAINT_ORDER: tuple[str, ...] = ("string_damping", "dwell_stiction", "position_friction",
+                                     "thermal_drift")
 
-#: Largest ``|a|`` and ``|b|`` of the ripple ``1 + a cos + b sin``: an amplitude below 0.99, so
-#: that the friction stays positive (``stickslip.model.ExtendedStribeck`` needs ``ripple < 1``).
-RIPPLE_BOUND = 0.7
+
+def effects_of(model: Model) -> list[Effect]:
+    """The registered effects among a model's extensions, in :data:`CANDIDATES` order."""
+    return [REGISTRY[e] for e in model.extensions if e in REGISTRY]
 
 
 def stribeck_decay(v: FloatArray, omega_sl: float, delta_sl: float) -> FloatArray:
@@ -90,8 +79,8 @@ class Model:
 
     @property
     def nonlinear(self) -> list[str]:
-        return ["log_omega_sl", "log_delta_sl"] + [NONLINEAR_OF[e] for e in self.extensions
-                                                   if e in NONLINEAR_OF]
+        return ["log_omega_sl", "log_delta_sl"] + [e.nonlinear.name for e in effects_of(self)
+                                                   if e.nonlinear]
 
     @property
     def name(self) -> str:
@@ -126,9 +115,10 @@ def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: Refere
     cols: dict[str, dict[str, FloatArray]] = {b: dict(obs.blocks()[b].fixed)
                                               for b in ("upper", "lower", "breakaway")}
     lo, bk = obs.lower, obs.breakaway
+    effects = effects_of(model)
     v_lag = obs.omega_l
-    if "frictional_memory" in ext:
-        v_lag = obs.lag(obs.omega_l, math.exp(nl["log_tau_m"]))
+    for effect in effects:
+        v_lag = effect.stribeck_velocity(obs, nl, v_lag)
     stribeck = lo.direction * lo.integral(stribeck_decay(v_lag, om, de))
     cols["lower"]["T_sl"] = stribeck
     cols["lower"]["T_cl"] = lo.fixed["T_cl"] - stribeck
@@ -138,24 +128,8 @@ def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: Refere
     at_break = stribeck_decay(v_lag[obs.breakaway_sample], om, de) - 1.0
     cols["breakaway"]["T_sl"] = at_break
     cols["breakaway"]["T_cl"] = -at_break
-    if ref is not None and "position_friction" in ext:
-        th = obs.theta_l
-        for name, f in (("ripple_cos", np.cos), ("ripple_sin", np.sin)):
-            cols["lower"][name] = lo.direction * lo.integral(ref.level * f(th))
-            cols["breakaway"][name] = ref.T_sl * f(th[obs.breakaway_sample])
-    if "dwell_stiction" in ext:
-        cols["breakaway"]["dwell_gain"] = 1.0 - np.exp(-obs.stick_time
-                                                       / math.exp(nl["log_tau_d"]))
-    if ref is not None and "thermal_drift" in ext:
-        heat = obs.heat(ref.power, math.exp(nl["log_tau_th"]))
-        cols["lower"]["d_b_l"] = lo.integral(heat * obs.omega_l)
-        cols["lower"]["d_T_cl"] = lo.direction * lo.integral(heat)
-        cols["lower"]["d_log_omega_sl"] = lo.direction * lo.integral(heat * ref.dS_dlog_omega)
-        cols["breakaway"]["d_T_static"] = heat[obs.breakaway_sample]
-    if "string_damping" in ext:
-        # J_u w_u' = ... + c alpha_dot;  J_A w_l' = ... - c alpha_dot
-        cols["upper"]["c_theta"] = -obs.upper.fixed["_alpha_dot"]
-        cols["lower"]["c_theta"] = obs.lower.fixed["_alpha_dot"]
+    for effect in effects:
+        effect.add_columns(cols, obs, nl, ref)
     if "generic" in ext:
         for b, blk in (("upper", obs.upper), ("lower", obs.lower)):
             own = obs.omega_u if b == "upper" else obs.omega_l
@@ -178,8 +152,6 @@ def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: Refere
     return names, A, y
 
 
-#: A linear inequality ``sum(coefficient * parameter) >= bound`` on the paper's parameters.
-Constraint = tuple[dict[str, float], float]
 
 
 def constraints(obs: Observations, model: Model, nl: Mapping[str, float],
@@ -190,57 +162,24 @@ def constraints(obs: Observations, model: Model, nl: Mapping[str, float],
 
     As :mod:`stickslip.identify` does with the upper disc's forward and backward levels:
     ``T_cu(0+) = T_su + dT_su >= 0`` and ``T_cu(0-) = T_su - dT_su >= 0`` (the static interval
-    contains 0), the same for ``b_u +- db_u``; ``T_sl, T_cl, b_l >= 0``; ``c_theta >= 0``,
-    ``dwell_gain >= 0``; ripple ``|a|, |b| <= RIPPLE_BOUND``; with thermal drift, ``b_l`` and
-    ``T_cl`` non-negative over the range of heat the data saw. Inertias and stiffness are not
+    contains 0), the same for ``b_u +- db_u``; ``T_sl, T_cl, b_l >= 0``; then each extension's
+    (:meth:`stickslip.effects.Effect.constraints`): ``c_theta >= 0``, ``dwell_gain >= 0``;
+    ripple ``|a|, |b| <= RIPPLE_BOUND``; with thermal drift, ``b_l`` and ``T_cl``
+    non-negative over the range of heat the data saw. Inertias and stiffness are not
     bounded: a fit that wants them <= 0 has no valid model near it, which the stage reports.
     """
-    ext = set(model.extensions)
     out: list[Constraint] = [
         ({"T_su": 1.0, "dT_su": 1.0}, 0.0), ({"T_su": 1.0, "dT_su": -1.0}, 0.0),
         ({"b_u": 1.0, "db_u": 1.0}, 0.0), ({"b_u": 1.0, "db_u": -1.0}, 0.0),
         ({"T_sl": 1.0}, 0.0), ({"T_cl": 1.0}, 0.0), ({"b_l": 1.0}, 0.0)]
-    if "string_damping" in ext:
-        out.append(({"c_theta": 1.0}, 0.0))
-    if "dwell_stiction" in ext:
-        out.append(({"dwell_gain": 1.0}, 0.0))
-    if "position_friction" in ext:
-        out += [({n: sign}, -RIPPLE_BOUND) for n in ("ripple_cos", "ripple_sin")
-                for sign in (1.0, -1.0)]
-    if ref is not None and "thermal_drift" in ext:
-        heat = obs.heat(ref.power, math.exp(nl["log_tau_th"]))
-        for h in (float(np.min(heat)), float(np.max(heat))) if heat.size else ():
-            out += [({"b_l": 1.0, "d_b_l": h}, 0.0), ({"T_cl": 1.0, "d_T_cl": h}, 0.0)]
+    rank = {n: k for k, n in enumerate(CONSTRAINT_ORDER + CANDIDATES)}
+    for effect in sorted(effects_of(model), key=lambda e: rank[e.name]):
+        out += effect.constraints(obs, nl, ref)
     return out
 
 
 def extension_parameters(fit: Fit) -> dict[str, dict[str, float]]:
-    """Per extension of ``fit``: its physical parameters with standard errors."""
-    out: dict[str, dict[str, float]] = {}
-    for ext in fit.model.extensions:
-        if ext == "generic":
-            continue
-        p: dict[str, float] = {}
-        if ext == "position_friction":
-            a, b = fit.value("ripple_cos"), fit.value("ripple_sin")
-            sa, sb = fit.standard_error("ripple_cos"), fit.standard_error("ripple_sin")
-            amp = math.hypot(a, b)
-            p = {"ripple": amp, "ripple_se": math.hypot(sa, sb) / math.sqrt(2),
-                 "ripple_phase": math.atan2(-b, a)}
-        elif ext == "frictional_memory":
-            p = {"memory_tau": fit.value("log_tau_m"),
-                 "memory_tau_se": fit.standard_error("log_tau_m")}
-        elif ext == "dwell_stiction":
-            p = {"dwell_gain": fit.value("dwell_gain"),
-                 "dwell_gain_se": fit.standard_error("dwell_gain"),
-                 "dwell_tau": fit.value("log_tau_d"),
-                 "dwell_tau_se": fit.standard_error("log_tau_d")}
-        elif ext == "thermal_drift":
-            p = {"thermal_tau": fit.value("log_tau_th"),
-                 "thermal_tau_se": fit.standard_error("log_tau_th")}
-            for n in ("d_b_l", "d_T_cl", "d_log_omega_sl", "d_T_static"):
-                p[n], p[n + "_se"] = fit.value(n), fit.standard_error(n)
-        elif ext == "string_damping":
-            p = {"c_theta": fit.value("c_theta"), "c_theta_se": fit.standard_error("c_theta")}
-        out[ext] = {k: float(v) for k, v in p.items()}
-    return out
+    """Per extension of ``fit``: its physical parameters with standard errors
+    (:meth:`stickslip.effects.Effect.extension`)."""
+    return {e.name: {k: float(v) for k, v in e.extension(fit).items()}
+            for e in effects_of(fit.model)}

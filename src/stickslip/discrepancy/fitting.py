@@ -15,6 +15,7 @@ import numpy.typing as npt
 from scipy.linalg import lstsq as scipy_lstsq
 from scipy.optimize import least_squares
 
+from ..effects import candidates
 from ..model import NOMINAL
 from .candidates import (
     NONLINEAR_BOUNDS,
@@ -25,6 +26,7 @@ from .candidates import (
     ReferenceFriction,
     constraints,
     design,
+    effects_of,
 )
 from .observations import Observations
 
@@ -37,9 +39,10 @@ PAPER_PARAMETERS: tuple[str, ...] = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "
                                      "T_sl", "T_cl", "omega_sl", "delta_sl", "b_l")
 #: Coefficients of the upper disc's equation. The lower disc's and the break-away equations
 #: are fitted divided by ``k_theta`` (:class:`Fitter`): every other coefficient is fitted as
-#: its ratio to ``k_theta`` (times ``k_ref``), except ``c_theta``, which acts in both.
+#: its ratio to ``k_theta`` (times ``k_ref``), except those of the extensions that act in both
+#: (``own_units`` of :class:`stickslip.effects.Effect`: ``c_theta``).
 UPPER_COEFFICIENTS: tuple[str, ...] = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u")
-_BOTH_EQUATIONS = ("c_theta",)
+_BOTH_EQUATIONS = tuple(n for e in candidates() for n in e.own_units)
 #: Nuisance coefficients of the break-away equations, and their units.
 NUISANCE_UNITS: dict[str, str] = {"T_static+": "N m", "T_static-": "N m", "nu": "N m s/rad",
                                   "nu_delay": "N m (s/rad)^(2/3)"}
@@ -476,7 +479,7 @@ class Fitter:
         rows = np.ones(self.row_runs().size, bool) if keep is None else keep.copy()
         n_up, n_bk = self.obs.upper.size, self.obs.breakaway.size
         rows[:n_up] = False
-        if model is None or "dwell_stiction" not in model.extensions:
+        if model is None or not any(e.fits_at_breakaway for e in effects_of(model)):
             rows[rows.size - n_bk:] = False
         return rows
 
@@ -575,6 +578,18 @@ class Fitter:
         T = np.eye(cov.shape[0])
         T[:len(names), :len(names)] = self._physical_jacobian(names, fit.x)
         return T @ cov @ T.T
+
+    def coefficient_from_block(self, fit: Fit, name: str, block: str) -> tuple[float, float]:
+        """A coefficient of ``fit`` that acts in the upper and the lower equation, and its
+        standard error, from ``block``'s equation alone (its column off in the other)."""
+        names, Aw, yw, blocks, sizes, _, _ = self.system(fit.model, fit.nl)
+        k = names.index(name)
+        other = blocks.index("lower" if block == "upper" else "upper")
+        first = int(sum(sizes[:other]))
+        Aw[first:first + sizes[other], k] = 0.0
+        x = lstsq_scaled(Aw, yw)
+        cov = cluster_covariance(Aw, Aw @ x - yw, self.row_runs())
+        return float(x[k]), float(math.sqrt(max(cov[k, k], 0.0)))
 
     def cross_validate(self, model: Model, folds: int, nl: Mapping[str, float]) -> FloatArray:
         """Held-out weighted sums of squares, per test unit (rows: stretches of ``unit_s`` of a

@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from ..effects import candidates
 from ..experiment import ConditionExperiment, analyse_condition
 from ..logs import Condition
 from ..model import ExtendedStribeck, Parameters, StribeckViscous
@@ -27,7 +28,7 @@ from ..results import (
 )
 from ..signals import angle_step, quantise
 from ..simulate import State, VoltageSchedule, simulate
-from .candidates import extension_parameters
+from .candidates import effects_of, extension_parameters
 from .fitting import Fit, Fitter
 
 log = logging.getLogger(__name__)
@@ -70,36 +71,35 @@ def simulation_model(fitter: Fitter, fit: Fit, base: Parameters,
     here); a fit with no valid model near it (an inertia or the stiffness <= 0, or held values
     that contradict each other) raises ``ValueError`` saying which check fails."""
     v = fitter.values(fit)
-    ext = set(fit.model.extensions)
     p = extension_parameters(fit)
+    effects = effects_of(fit.model)
+    fields = {e.name: e.default for c in candidates() for e in c.parameters
+              if e.name in c.parameter_fields}
+    for effect in effects:
+        fields.update(effect.parameter_fields_of(v))
     try:
         params = base.replace(
             J_u=v["J_u"], k_theta=v["k_theta"], T_su=v["T_su"], dT_su=v["dT_su"],
             b_u=v["b_u"], db_u=v["db_u"], J_A=v["J_A"], T_sl=v["T_sl"], T_cl=v["T_cl"],
-            omega_sl=v["omega_sl"], delta_sl=v["delta_sl"], b_l=v["b_l"],
-            c_theta=v.get("c_theta", 0.0) if "string_damping" in ext else 0.0,
+            omega_sl=v["omega_sl"], delta_sl=v["delta_sl"], b_l=v["b_l"], **fields,
             name=f"{base.name} + {fit.model.name}")
         law = params.lower_friction
         kw: dict[str, float] = {}
-        if "position_friction" in ext:
-            kw.update(ripple=p["position_friction"]["ripple"],
-                      ripple_phase=p["position_friction"]["ripple_phase"])
-        if "frictional_memory" in ext:
-            kw["memory_tau"] = p["frictional_memory"]["memory_tau"]
-        if "dwell_stiction" in ext:
-            kw.update(dwell_gain=p["dwell_stiction"]["dwell_gain"],
-                      dwell_tau=p["dwell_stiction"]["dwell_tau"])
+        for effect in effects:
+            kw.update(effect.law_fields_of(p[effect.name]))
         lower = ExtendedStribeck.from_law(law, **kw) if kw else law
     except ValueError as err:
         raise ValueError(f"the {fit.model.name} fit is not a valid model: {err}") from None
-    if "thermal_drift" not in ext or fitter.ref is None:
+    # A drift with the oil's heat is a law per heat level, not a field of the law.
+    drift = next((e for e in effects if e.drift_fields), None)
+    if drift is None or fitter.ref is None:
         return SimulationModel(params, lower)
     obs = fitter.obs
-    heat = obs.heat(fitter.ref.power, p["thermal_drift"]["thermal_tau"])
+    heat = obs.heat(fitter.ref.power, p[drift.name][drift.drift_tau])
     ids = [r.run for r in obs.runs]
     heat_of_run = {ids[k]: float(np.mean(heat[obs.run_of_sample == k]))
                    for k in range(obs.n_runs) if not steady_runs or ids[k] in steady_runs}
-    thermal = {n: p["thermal_drift"][n] for n in ("d_b_l", "d_T_cl", "d_log_omega_sl")}
+    thermal = {n: p[drift.name][n] for n in drift.drift_fields}
     model = SimulationModel(params, lower, thermal, heat_of_run)
     for run, h in [*heat_of_run.items(), ("steady mean", None)]:
         law = model.steady_law() if h is None else model.law_at(h)

@@ -15,8 +15,9 @@ import numpy as np
 import numpy.typing as npt
 from scipy.stats import wilcoxon
 
-from .candidates import ACTS_IN, CANDIDATES, NONE, NONLINEAR_BOUNDS, SHAPE, UNEXPLAINED, Model
-from .fitting import PAPER_PARAMETERS, Fit, Fitter, cluster_covariance, lstsq_scaled
+from ..effects import REGISTRY
+from .candidates import ACTS_IN, CANDIDATES, NONE, SHAPE, UNEXPLAINED, Model
+from .fitting import PAPER_PARAMETERS, Fit, Fitter
 from .observations import BLOCKS, Observations
 from .settings import DiscrepancySettings
 
@@ -44,44 +45,6 @@ class Test:
                 "threshold": {"held_out_gain": min_gain, "wilcoxon_p": alpha},
                 "signature": self.signature, "signature_note": self.signature_note,
                 "significant": self.significant}
-
-
-def signature_holds(candidate: str, fitter: Fitter, base: Model, fit: Fit) -> tuple[bool, str]:
-    """The physics a candidate must show besides a held-out gain (``fit``: base + candidate
-    on every run)."""
-    if candidate == "string_damping":
-        # Fitted in either equation alone, c must be positive (dissipative) and both agree.
-        c_u = _c_in_block(fitter, fit, "upper")
-        c_l = _c_in_block(fitter, fit, "lower")
-        ok = (c_u[0] > 2 * c_u[1] and c_l[0] > 2 * c_l[1]
-              and abs(c_u[0] - c_l[0]) < 3 * math.hypot(c_u[1], c_l[1]))
-        note = (f"c_theta from the upper equation {c_u[0]:.3g} +- {c_u[1]:.2g}, from the lower "
-                f"{c_l[0]:.3g} +- {c_l[1]:.2g} N m s/rad (both > 0 and agreeing: "
-                f"{'yes' if ok else 'no'})")
-        return ok, note
-    if candidate == "dwell_stiction":
-        g, s = fit.value("dwell_gain"), fit.standard_error("dwell_gain")
-        ok = g > 2 * s
-        return ok, (f"static friction grows with stick time by {g:.3g} +- {s:.2g} N m "
-                    f"(> 0: {'yes' if ok else 'no'})")
-    if candidate == "frictional_memory":
-        tau = fit.value("log_tau_m")
-        lo_b, hi_b = NONLINEAR_BOUNDS["log_tau_m"]
-        ok = 1.5 * lo_b < tau < hi_b / 1.5
-        return ok, f"lag {tau:.3g} s (inside its search range: {'yes' if ok else 'no'})"
-    return True, ""
-
-
-def _c_in_block(fitter: Fitter, fit: Fit, block: str) -> tuple[float, float]:
-    """``c_theta`` and its standard error from one equation alone (the other's c column off)."""
-    names, Aw, yw, blocks, sizes, _, _ = fitter.system(fit.model, fit.nl)
-    k = names.index("c_theta")
-    other = blocks.index("lower" if block == "upper" else "upper")
-    first = int(sum(sizes[:other]))
-    Aw[first:first + sizes[other], k] = 0.0
-    x = lstsq_scaled(Aw, yw)
-    cov = cluster_covariance(Aw, Aw @ x - yw, fitter.row_runs())
-    return float(x[k]), float(math.sqrt(max(cov[k, k], 0.0)))
 
 
 def _held_out_test(base_held: FloatArray, held: FloatArray) -> tuple[float, float]:
@@ -113,7 +76,8 @@ def _compare(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
     else:
         cols = [BLOCKS.index(b) for b in ACTS_IN[candidate]]
         gain, p = _held_out_test(base_held[:, cols].sum(axis=1), held[:, cols].sum(axis=1))
-        sig_ok, note = signature_holds(candidate, fitter, base, fit)
+        # the physics it must show besides a held-out gain (fit: base + candidate)
+        sig_ok, note = REGISTRY[candidate].signature(fitter, fit)
     significant = p < settings.alpha and gain > settings.min_gain and sig_ok
     log.info("%s vs %s: held-out gain %.4f, Wilcoxon p %.2e, signature %s -> %s", candidate,
              base.name, gain, p, sig_ok, "significant" if significant else "not significant")

@@ -1,0 +1,148 @@
+"""What a physical effect the paper's model lacks declares (:class:`Effect`): one place per
+effect for its parameters, the virtual set-up's form of it, and the discrepancy stage's
+candidate for it. The registry is :data:`stickslip.effects.REGISTRY`.
+
+An effect declares, in the spirit of the docstring of scipy's ``OdeSolver``:
+
+``name``                the effect's name (``rig.Effect.name``, a candidate of the diagnosis)
+``strength``            what the virtual set-up's one ``strength`` means and its unit
+``parameters``          the model parameters it sets (:class:`EffectParameter`: name, unit,
+                        default, description), each a field of
+                        :class:`stickslip.model.ExtendedStribeck` (``law_fields``: the kernel
+                        reads them by these names) or of :class:`stickslip.model.Parameters`
+                        (``parameter_fields``)
+:meth:`rig_form`        how a strength becomes those fields (the true model of the rig)
+``motor``               whether it acts on the motor, not on friction (:meth:`motor_lag`)
+``candidate``           whether the diagnosis tests it; then also:
+``description``         plain language for the report
+``acts_in``             the blocks of equations its held-out gain is measured in
+``extension_units``     its fitted extension's parameters and their units
+``nonlinear``           its nonlinear parameter (:class:`NonlinearParameter`: fitted as a
+                        logarithm, start values, bounds), or None; ``fits_at_breakaway``
+                        whether the break-away equations enter its fit
+``own_units``           its coefficients that act in both equations (fitted in own units)
+``drift_fields``        for a drift with the oil's heat, the changes per unit heat the
+                        simulated law takes (``drift_tau`` the heat's time constant)
+:meth:`stribeck_velocity`  the velocity the Stribeck part sees (default: ``omega_l``)
+:meth:`add_columns`     its design columns per block of equations
+:meth:`constraints`     what keeps a fitted extension physically valid (linear inequalities)
+:meth:`signature`       the physics it must show besides a held-out gain
+:meth:`extension`       its fitted extension (parameters with standard errors)
+:meth:`law_fields_of`   how that extension becomes :class:`~stickslip.model.ExtendedStribeck`
+                        fields; :meth:`parameter_fields_of`, :class:`~stickslip.model.Parameters`
+                        fields
+
+Nothing here imports the discrepancy stage: the methods receive its objects (observations,
+reference friction, fitter, fit) and use only their documented attributes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+#: A linear inequality ``sum(coefficient * parameter) >= bound`` on the fitted coefficients.
+Constraint = tuple[dict[str, float], float]
+
+
+@dataclass(frozen=True, slots=True)
+class EffectParameter:
+    """A model parameter an effect sets: its name (a field of ``ExtendedStribeck`` or
+    ``Parameters``), unit, default (the value at which the effect is off, or a time constant's
+    neutral value) and meaning."""
+
+    name: str
+    unit: str
+    default: float
+    description: str
+
+
+@dataclass(frozen=True, slots=True)
+class NonlinearParameter:
+    """A nonlinear parameter of a candidate's design, fitted as its logarithm ``name``:
+    ``starts`` [its unit] the values a fit starts from (the best of them), ``bounds`` its
+    range."""
+
+    name: str
+    starts: tuple[float, ...]
+    bounds: tuple[float, float]
+
+    def default(self) -> float:
+        """The logarithm of the middle start value."""
+        return math.log(self.starts[len(self.starts) // 2])
+
+
+class Effect:
+    """A physical effect the paper's model lacks (module docstring). Subclasses set the class
+    attributes and override the methods that apply to them; the defaults are "does nothing"."""
+
+    name: ClassVar[str]
+    strength: ClassVar[tuple[str, str]]
+    parameters: ClassVar[tuple[EffectParameter, ...]] = ()
+    law_fields: ClassVar[tuple[str, ...]] = ()
+    parameter_fields: ClassVar[tuple[str, ...]] = ()
+    motor: ClassVar[bool] = False
+    candidate: ClassVar[bool] = True
+    description: ClassVar[str] = ""
+    acts_in: ClassVar[tuple[str, ...]] = ()
+    extension_units: ClassVar[dict[str, str]] = {}
+    nonlinear: ClassVar[NonlinearParameter | None] = None
+    #: Whether the break-away equations enter the fit of its nonlinear parameter (they do only
+    #: for a parameter that lives there alone).
+    fits_at_breakaway: ClassVar[bool] = False
+    #: Its coefficients that act in the upper equation too (fitted in their own units).
+    own_units: ClassVar[tuple[str, ...]] = ()
+    #: For a drift with the oil's heat: the extension's changes per unit heat that the
+    #: simulated law takes at each heat level, and the extension's heat time constant.
+    drift_fields: ClassVar[tuple[str, ...]] = ()
+    drift_tau: ClassVar[str] = ""
+
+    # -- the virtual set-up -------------------------------------------------------------------
+    def rig_form(self, strength: float, phase: float, T_sl: float
+                 ) -> tuple[dict[str, float], dict[str, float]]:
+        """The true model at ``strength`` (``phase`` [rad] where it has one; ``T_sl`` [N m]
+        the plain law's static level): ``(ExtendedStribeck fields, Parameters fields)``."""
+        return {}, {}
+
+    def motor_lag(self, strength: float) -> float:
+        """Time constant [s] of a first-order lag of the motor torque (0: none)."""
+        return 0.0
+
+    # -- the diagnosis (stickslip.discrepancy) ---------------------------------------------------
+    def stribeck_velocity(self, obs: Any, nl: Mapping[str, float], v: FloatArray) -> FloatArray:
+        """The velocity the Stribeck part sees, given ``v`` (default: unchanged)."""
+        return v
+
+    def add_columns(self, cols: dict[str, dict[str, FloatArray]], obs: Any,
+                    nl: Mapping[str, float], ref: Any) -> None:
+        """Add the effect's design columns to ``cols`` (block -> name -> column) at the
+        nonlinear parameters ``nl`` (logarithms); ``ref``: the nominal fit's friction shape,
+        or None before there is one."""
+
+    def constraints(self, obs: Any, nl: Mapping[str, float], ref: Any) -> list[Constraint]:
+        """What keeps the fitted extension physically valid."""
+        return []
+
+    def signature(self, fitter: Any, fit: Any) -> tuple[bool, str]:
+        """Whether the physics shows (besides a held-out gain), and a note saying why."""
+        return True, ""
+
+    def extension(self, fit: Any) -> dict[str, float]:
+        """The fitted extension's parameters (:attr:`extension_units`) with standard errors
+        (``<name>_se``)."""
+        return {}
+
+    def law_fields_of(self, extension: Mapping[str, float]) -> dict[str, float]:
+        """The :class:`~stickslip.model.ExtendedStribeck` fields of a fitted extension."""
+        return {}
+
+    def parameter_fields_of(self, values: Mapping[str, float]) -> dict[str, float]:
+        """The :class:`~stickslip.model.Parameters` fields of a fitted model's ``values``."""
+        return {}
+
