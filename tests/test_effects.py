@@ -115,3 +115,13 @@ def test_candidate_declaration_is_complete(effect):
         lo, hi = effect.nonlinear.bounds
         assert 0 < lo < min(effect.nonlinear.starts) <= max(effect.nonlinear.starts) < hi
         assert math.isfinite(effect.nonlinear.default())
+
+
+def test_constraints_follow_the_declared_order():
+    """The candidates' constraints follow the nominal ones in ``CONSTRAINT_ORDER`` (the rows'
+    order changes the path of the constrained solve)."""
+    model = D.Model(D.CANDIDATES)
+    rows = D.constraints(None, model, {}, None)  # (thermal drift's need the reference shape)
+    expected = [row for name in D.candidates.CONSTRAINT_ORDER
+                for row in REGISTRY[name].constraints(None, {}, None)]
+    assert len(expected) > 2 and rows[-len(expected):] == expected

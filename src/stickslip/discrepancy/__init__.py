@@ -20,8 +20,9 @@ projection). The lower disc's and the break-away equations have no input, so the
 torque shrinks with the lower disc's whole parameter scale: they are fitted divided by
 ``k_theta`` (a residual in twist; :class:`Fitter`), or a model that frees the upper equation's
 ``k_theta`` a little (generic terms) would gain there for nothing. Each **candidate**
-(:data:`CANDIDATES`) adds the terms its physics predicts, with few parameters and in a general
-form, not the virtual set-up's exact formulas:
+(:data:`CANDIDATES`: the candidates of the effect registry, :mod:`stickslip.effects`, where each
+declares its columns, constraints, signature and extension) adds the terms its physics
+predicts, with few parameters and in a general form, not the virtual set-up's exact formulas:
 
 ``position_friction``  the Coulomb-Stribeck torque times ``1 + a cos theta_l + b sin theta_l``
                        (lower-disc angle; at break-away too)
@@ -90,6 +91,17 @@ identification runs only. The extended model's bifurcation diagram in ``u_c`` is
 simulation (a quasi-static sweep up and down plus runs from rest, and point E refined by
 bisection): path following (:mod:`stickslip.continuation`) needs a friction law without
 internal states.
+
+Modules
+-------
+``settings`` (:class:`DiscrepancySettings`), ``observations`` (the blocks of equations),
+``candidates`` (models, design columns, constraints, extensions, from the registry),
+``fitting`` (:class:`Fitter`: constrained variable projection, held parameters,
+cross-validation), ``selection`` (held-out tests, forward selection, :func:`diagnose`),
+``gain`` (the simulated experiment and the extended diagram), ``evidence`` (what the figures
+show: ``discrepancy_evidence.csv``, ``discrepancy_timeseries.csv``), ``condition``
+(:func:`analyse`, ``discrepancy.json``). Nothing here draws: the figures and the section are
+:mod:`stickslip.report.discrepancy`.
 """
 
 

@@ -172,7 +172,8 @@ def constraints(obs: Observations, model: Model, nl: Mapping[str, float],
         ({"T_su": 1.0, "dT_su": 1.0}, 0.0), ({"T_su": 1.0, "dT_su": -1.0}, 0.0),
         ({"b_u": 1.0, "db_u": 1.0}, 0.0), ({"b_u": 1.0, "db_u": -1.0}, 0.0),
         ({"T_sl": 1.0}, 0.0), ({"T_cl": 1.0}, 0.0), ({"b_l": 1.0}, 0.0)]
-    rank = {n: k for k, n in enumerate(CONSTRAINT_ORDER + CANDIDATES)}
+    order = CONSTRAINT_ORDER + tuple(c for c in CANDIDATES if c not in CONSTRAINT_ORDER)
+    rank = {n: k for k, n in enumerate(order)}
     for effect in sorted(effects_of(model), key=lambda e: rank[e.name]):
         out += effect.constraints(obs, nl, ref)
     return out
