@@ -106,36 +106,36 @@ show: ``discrepancy_evidence.csv``, ``discrepancy_timeseries.csv``), ``condition
 
 
 from .candidates import (
-                         ACTS_IN,
-                         CANDIDATES,
-                         DESCRIPTIONS,
-                         EXTENSION_UNITS,
-                         NONE,
-                         UNEXPLAINED,
-                         Model,
-                         constraints,
-                         design,
-                         extension_parameters,
+    ACTS_IN,
+    CANDIDATES,
+    DESCRIPTIONS,
+    EXTENSION_UNITS,
+    NONE,
+    UNEXPLAINED,
+    Model,
+    constraints,
+    design,
+    extension_parameters,
 )
 from .condition import ConditionDiscrepancy, analyse, run_condition, write_outputs
 from .fitting import (
-                         PAPER_PARAMETERS,
-                         SHAPE_SE_MAX,
-                         SINGULAR_THRESHOLD,
-                         Fit,
-                         Fitter,
-                         cluster_covariance,
-                         constrained_lstsq,
-                         lstsq_scaled,
+    PAPER_PARAMETERS,
+    SHAPE_SE_MAX,
+    SINGULAR_THRESHOLD,
+    Fit,
+    Fitter,
+    cluster_covariance,
+    constrained_lstsq,
+    lstsq_scaled,
 )
 from .gain import (
-                         SimulationModel,
-                         diagram_errors,
-                         simulate_runs,
-                         simulated_experiment,
-                         simulation_model,
-                         sweep_diagram,
-                         valid_model,
+    SimulationModel,
+    diagram_errors,
+    simulate_runs,
+    simulated_experiment,
+    simulation_model,
+    sweep_diagram,
+    valid_model,
 )
 from .observations import BLOCKS, Observations, observations
 from .selection import Diagnosis, Test, diagnose, held_entries, undetermined_parameters
