@@ -81,10 +81,12 @@ PARAMETER_SET_RULES = {
 #: Per condition, figures drawn from finished results (stickslip.report): rerun exactly when
 #: the job whose results they draw does (:data:`DRAWN_FROM`), never for a change of the science
 #: alone.
-FIGURE_RULES = {"plot_experiment", "plot_friction_fit", "plot_condition_bifurcation"}
+FIGURE_RULES = {"plot_experiment", "plot_friction_fit", "plot_condition_bifurcation",
+                "plot_discrepancy"}
 DRAWN_FROM = {"plot_experiment": "analyse_steady_states",
               "plot_friction_fit": "write_identified_model",
-              "plot_condition_bifurcation": "continue_orbits_condition"}
+              "plot_condition_bifurcation": "continue_orbits_condition",
+              "plot_discrepancy": "diagnose_discrepancy"}
 #: Every rule that draws a figure: with the sections and the report, the only rules a change of
 #: the figures' style (``stickslip.report.style``) may rerun.
 DRAWING_RULES = FIGURE_RULES | {"plot_friction", "plot_bifurcation", "plot_variant_bifurcation"}

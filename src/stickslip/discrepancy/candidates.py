@@ -1,0 +1,186 @@
+"""The candidate causes: what each adds to the equations (:func:`design`), what keeps a
+fitted model valid (:func:`constraints`), and its fitted extension
+(:func:`extension_parameters`)."""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from ..effects import REGISTRY, Constraint, Effect, candidates
+from .observations import BLOCKS, Observations
+
+if TYPE_CHECKING:
+    from .fitting import Fit
+
+log = logging.getLogger(__name__)
+FloatArray = npt.NDArray[np.float64]
+
+
+#: The candidate causes (:func:`stickslip.effects.candidates`), in the order they are reported.
+CANDIDATES: tuple[str, ...] = tuple(e.name for e in candidates())
+NONE, UNEXPLAINED = "none", "unexplained"
+#: The blocks of equations in which each extension acts: its held-out gain is measured there
+#: (a few hundred break-aways would drown among thousands of windows otherwise).
+ACTS_IN: dict[str, tuple[str, ...]] = {**{e.name: e.acts_in for e in candidates()},
+                                       "generic": BLOCKS}
+
+#: What each candidate's extension parameters mean, and their units.
+EXTENSION_UNITS: dict[str, dict[str, str]] = {e.name: dict(e.extension_units)
+                                              for e in candidates()}
+
+#: Plain-language names for the report.
+DESCRIPTIONS: dict[str, str] = {
+    **{e.name: e.description for e in candidates()},
+    NONE: "nothing: the nominal model is adequate",
+    UNEXPLAINED: "a discrepancy that none of the candidate causes explains",
+}
+
+#: The Stribeck shape: paper name -> the fitted logarithm; the grid the nominal fit also starts
+#: from (rad/s, -), and its range.
+SHAPE = {"omega_sl": "log_omega_sl", "delta_sl": "log_delta_sl"}
+SHAPE_GRID = {"log_omega_sl": (0.1, 0.3, 1.0, 3.0), "log_delta_sl": (1.0, 2.0, 4.0)}
+SHAPE_BOUNDS = {"log_omega_sl": (0.01, 100.0), "log_delta_sl": (0.4, 8.0)}
+#: Every nonlinear parameter (a logarithm): the values a fit starts from (None: the shape,
+#: started as :class:`~stickslip.discrepancy.Fitter` says) and its range.
+NONLINEAR_STARTS: dict[str, tuple[float, ...] | None] = {
+    **dict.fromkeys(SHAPE_BOUNDS), **{e.nonlinear.name: e.nonlinear.starts
+                                      for e in candidates() if e.nonlinear}}
+NONLINEAR_BOUNDS: dict[str, tuple[float, float]] = {
+    **SHAPE_BOUNDS, **{e.nonlinear.name: e.nonlinear.bounds for e in candidates()
+                       if e.nonlinear}}
+#: The order in which the candidates' constraints follow the nominal ones (the rows' order
+#: changes the path of the constrained solve, so it is kept as first written); a candidate not
+#: listed follows in :data:`CANDIDATES` order.
+CONSTRAINT_ORDER: tuple[str, ...] = ("string_damping", "dwell_stiction", "position_friction",
+                                     "thermal_drift")
+
+
+def effects_of(model: Model) -> list[Effect]:
+    """The registered effects among a model's extensions, in :data:`CANDIDATES` order."""
+    return [REGISTRY[e] for e in model.extensions if e in REGISTRY]
+
+
+def stribeck_decay(v: FloatArray, omega_sl: float, delta_sl: float) -> FloatArray:
+    return np.exp(-(np.abs(v / omega_sl) ** delta_sl))
+
+
+@dataclass(frozen=True)
+class Model:
+    """The nominal model plus a set of extensions (candidate names and/or ``"generic"``)."""
+
+    extensions: tuple[str, ...] = ()
+
+    @property
+    def nonlinear(self) -> list[str]:
+        return ["log_omega_sl", "log_delta_sl"] + [e.nonlinear.name for e in effects_of(self)
+                                                   if e.nonlinear]
+
+    @property
+    def name(self) -> str:
+        return "+".join(self.extensions) or "nominal"
+
+    def with_(self, ext: str) -> Model:
+        return Model(tuple(sorted(set(self.extensions) | {ext},
+                                  key=lambda e: (CANDIDATES + ("generic",)).index(e))))
+
+
+class ReferenceFriction:
+    """Friction shape of the nominal fit, for the terms that scale the friction torque
+    (ripple, thermal power): fixed, so that those terms stay linear."""
+
+    def __init__(self, obs: Observations, values: Mapping[str, float]):
+        v = values
+        S = stribeck_decay(obs.omega_l, v["omega_sl"], v["delta_sl"])
+        self.level = v["T_cl"] + (v["T_sl"] - v["T_cl"]) * S  # Coulomb-Stribeck level [N m]
+        self.power = self.level * np.abs(obs.omega_l) + v["b_l"] * obs.omega_l**2  # [W]
+        self.T_sl = v["T_sl"]
+        self.dS_dlog_omega = ((v["T_sl"] - v["T_cl"]) * S * v["delta_sl"]
+                              * np.abs(obs.omega_l / v["omega_sl"]) ** v["delta_sl"])
+
+
+def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: ReferenceFriction | None
+           ) -> tuple[list[str], dict[str, FloatArray], dict[str, FloatArray]]:
+    """Column names and, per block, the design matrix and right-hand side at the nonlinear
+    parameters ``nl`` (logarithms), in the paper's parameters (eq. 4 as
+    ``T_cl (1 - S) + T_sl S + b_l |omega|``)."""
+    om, de = math.exp(nl["log_omega_sl"]), math.exp(nl["log_delta_sl"])
+    ext = set(model.extensions)
+    cols: dict[str, dict[str, FloatArray]] = {b: dict(obs.blocks()[b].fixed)
+                                              for b in ("upper", "lower", "breakaway")}
+    lo, bk = obs.lower, obs.breakaway
+    effects = effects_of(model)
+    v_lag = obs.omega_l
+    for effect in effects:
+        v_lag = effect.stribeck_velocity(obs, nl, v_lag)
+    stribeck = lo.direction * lo.integral(stribeck_decay(v_lag, om, de))
+    cols["lower"]["T_sl"] = stribeck
+    cols["lower"]["T_cl"] = lo.fixed["T_cl"] - stribeck
+    # At break-away the static level is T_cl + (T_sl - T_cl) S(v_lag): T_static carries T_sl
+    # itself, so these columns are (S - 1) (0 without memory: the lag has decayed during the
+    # stick).
+    at_break = stribeck_decay(v_lag[obs.breakaway_sample], om, de) - 1.0
+    cols["breakaway"]["T_sl"] = at_break
+    cols["breakaway"]["T_cl"] = -at_break
+    for effect in effects:
+        effect.add_columns(cols, obs, nl, ref)
+    if "generic" in ext:
+        for b, blk in (("upper", obs.upper), ("lower", obs.lower)):
+            own = obs.omega_u if b == "upper" else obs.omega_l
+            cols[b][f"g_{b}_u_dot"] = blk.fixed["_u_dot"]
+            if b == "lower":  # (in the upper equation k_m u is the right-hand side)
+                cols[b][f"g_{b}_u"] = blk.fixed["_u"]
+            cols[b][f"g_{b}_omega2"] = blk.direction * blk.integral(own**2)
+            cols[b][f"g_{b}_alpha3"] = blk.integral(obs.alpha**3)
+            cols[b][f"g_{b}_omega_other"] = blk.integral(obs.omega_l if b == "upper"
+                                                         else obs.omega_u)
+        cols["breakaway"]["g_b_stick"] = np.log(np.maximum(obs.stick_time, 1e-3))
+        cols["breakaway"]["g_b_u"] = bk.fixed["_u"]
+        cols["breakaway"]["g_b_theta"] = np.cos(obs.theta_l[obs.breakaway_sample])
+    names = sorted({n for c in cols.values() for n in c if not n.startswith("_")})
+    A, y = {}, {}
+    for b, blk in obs.blocks().items():
+        A[b] = np.column_stack([cols[b].get(n, np.zeros(blk.size)) for n in names]
+                               ) if blk.size else np.zeros((0, len(names)))
+        y[b] = blk.y
+    return names, A, y
+
+
+
+
+def constraints(obs: Observations, model: Model, nl: Mapping[str, float],
+                ref: ReferenceFriction | None) -> list[Constraint]:
+    """What makes a fitted model physically valid (what :class:`stickslip.model.Parameters`
+    and :class:`stickslip.model.ExtendedStribeck` check), as linear inequalities on the
+    coefficients of :func:`design`.
+
+    As :mod:`stickslip.identify` does with the upper disc's forward and backward levels:
+    ``T_cu(0+) = T_su + dT_su >= 0`` and ``T_cu(0-) = T_su - dT_su >= 0`` (the static interval
+    contains 0), the same for ``b_u +- db_u``; ``T_sl, T_cl, b_l >= 0``; then each extension's
+    (:meth:`stickslip.effects.Effect.constraints`): ``c_theta >= 0``, ``dwell_gain >= 0``;
+    ripple ``|a|, |b| <= RIPPLE_BOUND``; with thermal drift, ``b_l`` and ``T_cl``
+    non-negative over the range of heat the data saw. Inertias and stiffness are not
+    bounded: a fit that wants them <= 0 has no valid model near it, which the stage reports.
+    """
+    out: list[Constraint] = [
+        ({"T_su": 1.0, "dT_su": 1.0}, 0.0), ({"T_su": 1.0, "dT_su": -1.0}, 0.0),
+        ({"b_u": 1.0, "db_u": 1.0}, 0.0), ({"b_u": 1.0, "db_u": -1.0}, 0.0),
+        ({"T_sl": 1.0}, 0.0), ({"T_cl": 1.0}, 0.0), ({"b_l": 1.0}, 0.0)]
+    order = CONSTRAINT_ORDER + tuple(c for c in CANDIDATES if c not in CONSTRAINT_ORDER)
+    rank = {n: k for k, n in enumerate(order)}
+    for effect in sorted(effects_of(model), key=lambda e: rank[e.name]):
+        out += effect.constraints(obs, nl, ref)
+    return out
+
+
+def extension_parameters(fit: Fit) -> dict[str, dict[str, float]]:
+    """Per extension of ``fit``: its physical parameters with standard errors
+    (:meth:`stickslip.effects.Effect.extension`)."""
+    return {e.name: {k: float(v) for k, v in e.extension(fit).items()}
+            for e in effects_of(fit.model)}
