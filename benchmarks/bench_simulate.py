@@ -4,7 +4,8 @@ The case of issue [core]: 200 s at u_c = 1.0 V with the nominal set (Table 1), a
 limit cycle, rtol = 1e-9 (atol = 1e-12), from rest. Both implementations run the same model and
 mode logic (``stickslip.simulate`` with ``method="dop853"`` and ``method="solve_ivp"``) side by
 side in one process. Numba's compile cost is measured apart, in fresh processes: once with an
-empty cache directory (cold compile) and once with the on-disk cache (cache load).
+empty cache directory (cold compile) and once with the on-disk cache (cache load), each as wall
+time and as the process's CPU time (steadier on a shared machine).
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/bench_simulate.py``).
 """
@@ -12,6 +13,7 @@ Run: ``make bench`` (or ``.venv/bin/python benchmarks/bench_simulate.py``).
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -27,13 +29,17 @@ _FIRST_CALL = "import time; t=time.perf_counter(); from stickslip.simulate impor
               "warm_up(); print(time.perf_counter()-t)"
 
 
-def _first_call_seconds(cache_dir: str | None) -> float:
+def _first_call_seconds(cache_dir: str | None) -> tuple[float, float]:
+    """Wall time of a fresh process's first kernel call [s], and the process's CPU time [s]."""
     env = dict(os.environ)
     if cache_dir is not None:
         env["NUMBA_CACHE_DIR"] = cache_dir
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
                          capture_output=True, text=True)
-    return float(out.stdout.strip().splitlines()[-1])
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return float(out.stdout.strip().splitlines()[-1]), cpu
 
 
 def best_of(n: int, fn):
@@ -54,9 +60,9 @@ def main() -> None:
     args = parser.parse_args()
 
     with tempfile.TemporaryDirectory() as empty_cache:
-        cold = _first_call_seconds(empty_cache)
+        cold, cold_cpu = _first_call_seconds(empty_cache)
     warm_up()
-    cached = _first_call_seconds(None)
+    cached, cached_cpu = _first_call_seconds(None)
 
     t_span = np.array([0.0, CASE["t_end"]])
     t_dense = np.linspace(0.0, CASE["t_end"], 200_001)  # 1 kHz samples
@@ -75,7 +81,9 @@ def main() -> None:
     figures = {
         "case": CASE,
         "numba_cold_compile_s": cold,
+        "numba_cold_compile_cpu_s": cold_cpu,
         "numba_cache_load_s": cached,
+        "numba_cache_load_cpu_s": cached_cpu,
         "kernel_s": t_fast,
         "kernel_1kHz_output_s": t_fast_dense,
         "solve_ivp_s": t_ref,
@@ -90,8 +98,10 @@ def main() -> None:
     }
     print(f"case: 200 s at u_c = {CASE['u_c']} V, nominal set, rtol {CASE['rtol']:g}, "
           f"atol {CASE['atol']:g}, from rest ({len(fast.switches)} mode switches)")
-    print(f"numba compile (cold, empty cache)   {cold:9.3f} s   (once per machine)")
-    print(f"numba cache load (fresh process)    {cached:9.3f} s   (once per process)")
+    print(f"numba compile (cold, empty cache)   {cold:9.3f} s   (once per machine; "
+          f"CPU {cold_cpu:.1f} s)")
+    print(f"numba cache load (fresh process)    {cached:9.3f} s   (once per process; "
+          f"CPU {cached_cpu:.1f} s)")
     print(f"compiled kernel (best of {args.repeats:3d})       {t_fast * 1e3:9.3f} ms  "
           f"{fast.n_steps} steps, {fast.n_rejected} rejected, {fast.n_rhs} rhs evaluations")
     print(f"  same, 200,001 samples at 1 kHz    {t_fast_dense * 1e3:9.3f} ms")

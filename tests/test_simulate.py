@@ -1,5 +1,8 @@
 """The event-driven simulator against closed forms, invariants and its own tolerance."""
 
+import dataclasses
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -8,8 +11,21 @@ from numpy.testing import assert_allclose
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from stickslip.model import NOMINAL, ExtendedStribeck
-from stickslip.simulate import PoincareSection, State, VoltageSchedule, flow, simulate
+from stickslip.model import NOMINAL, AsymmetricCoulombViscous, ExtendedStribeck, StribeckViscous
+from stickslip.simulate import (
+    KernelModel,
+    PoincareSection,
+    State,
+    VoltageSchedule,
+    driver,
+    flow,
+    friction,
+    integrate,
+    jit,
+    layout,
+    simulate,
+    stable_max_step,
+)
 
 RTOL = 1e-9
 
@@ -340,3 +356,121 @@ def test_flow_tracks_friction_states():
     r = flow(NOMINAL, 1.0, State(), t_end=30.0, lower=law, track=("z_l2",), rtol=RTOL)
     res = simulate(NOMINAL, 1.0, np.linspace(0.0, 30.0, 301), lower=law, rtol=RTOL)
     assert r.extrema["z_l2"][1] == pytest.approx(res.z[:, 2].max(), rel=1e-9)
+
+
+# -- the kernel's pieces: tableau, named slots, compiled friction, entry point, cache guard ------
+def test_tableau_is_scipys_dop853_bit_for_bit():
+    from scipy.integrate._ivp import dop853_coefficients as scipy_tableau
+
+    from stickslip.simulate import tableau
+
+    for name in ("N_STAGES", "N_STAGES_EXTENDED", "INTERPOLATOR_POWER"):
+        assert getattr(tableau, name) == getattr(scipy_tableau, name), name
+    for name in ("A", "B", "C", "D", "E3", "E5"):
+        ours, theirs = getattr(tableau, name), getattr(scipy_tableau, name)
+        assert ours.dtype == theirs.dtype and np.array_equal(ours, theirs), name
+
+
+def _distinct_law(cls):
+    """An instance whose every parameter has its own value (valid for the law's checks)."""
+    values = {f.name: 0.1 + 0.01 * i for i, f in enumerate(dataclasses.fields(cls))}
+    return cls(**values)
+
+
+@pytest.mark.parametrize("prefix", list(friction.KERNEL_LAWS))
+def test_every_friction_slot_reads_the_field_it_is_named_after(prefix):
+    cls = friction.KERNEL_LAWS[prefix]
+    law = _distinct_law(cls)
+    packed = law.kernel_params()
+    fields = [f.name for f in dataclasses.fields(cls)]
+    assert packed.shape == (len(fields),)
+    for name in fields:
+        assert packed[getattr(friction, prefix + name.upper())] == getattr(law, name), name
+    # ... and every slot constant of the law names one of its fields.
+    slots = {k for k in vars(friction) if k.startswith(prefix) and "_STATE_" not in k}
+    assert slots == {prefix + name.upper() for name in fields}
+
+
+def test_mechanical_slots_read_the_parameters_they_are_named_after():
+    p = NOMINAL.replace(c_theta=0.013)
+    model = KernelModel.from_parameters(p, p.upper_friction, p.lower_friction)
+    for name in layout.MECH_FIELDS:
+        assert model.mech[getattr(layout, "MECH_" + name.upper())] == getattr(p, name), name
+
+
+def _laws_on_a_grid():
+    """The paper's laws at Table 1 and at seeded random parameters, and ExtendedStribeck with
+    each effect and all together."""
+    rng = np.random.default_rng(13)
+    laws = [NOMINAL.lower_friction]
+    for _ in range(4):
+        T_cl = rng.uniform(0.01, 0.3)
+        laws.append(StribeckViscous(T_cl + rng.uniform(0.0, 0.3), T_cl, rng.uniform(0.1, 3.0),
+                                    rng.uniform(0.5, 4.0), rng.uniform(0.0, 0.05)))
+    effects = [{"ripple": 0.15, "ripple_phase": 0.3, "ripple_order": 2.0},
+               {"memory_tau": 0.2}, {"dwell_gain": 0.05, "dwell_tau": 2.0},
+               {"thermal_beta": 0.05, "thermal_C": 20.0, "thermal_h": 0.02},
+               {"ripple": 0.1, "ripple_phase": 1.0, "memory_tau": 0.1, "dwell_gain": 0.03,
+                "thermal_beta": 0.03, "thermal_C": 15.0}]
+    laws += [ExtendedStribeck.from_law(law, **effect) for law in laws[:3] for effect in effects]
+    return laws
+
+
+def test_compiled_friction_equals_the_models_laws():
+    # The kernel's Stribeck term, exp(delta log x), is not numpy's x**delta to the last bit:
+    # they agree to a few ulps of the torque.
+    omegas = np.concatenate([-np.geomspace(1e-6, 30.0, 40), [0.0], np.geomspace(1e-6, 30.0, 40)])
+    states = [(0.0, 0.0, 0.0), (0.7, 0.02, 3.0), (-1.5, 0.05, -2.0)]
+    laws = [NOMINAL.upper_friction, AsymmetricCoulombViscous(0.3, 0.05, 1.0, 0.2)]
+    for law in laws + _laws_on_a_grid():
+        fp = np.atleast_2d(law.kernel_params())
+        for z in states[: 1 + 2 * (law.n_states > 0)]:
+            y = np.array([0.0, 0.0, 0.0, 0.0, *z[: law.n_states], 0.0, 0.0])
+            for theta in (0.0, 1.3):
+                z_arg = z[: law.n_states] or None
+                for direction in (1, -1):
+                    got = [friction.slip_torque(law.kernel_kind, fp, 0, w, direction, theta, y, 4)
+                           for w in omegas]
+                    expected = law.slip_torque(omegas, direction, theta, z_arg)
+                    assert_allclose(got, expected, rtol=1e-13, atol=1e-15)
+                got = friction.static_limits(law.kernel_kind, fp, 0, theta, y, 4)
+                assert_allclose(got, law.static_limits(theta, z_arg), rtol=1e-13, atol=1e-15)
+
+
+def test_the_public_entry_point_runs_what_simulate_runs():
+    schedule = VoltageSchedule.steps([0.0, 12.0], [1.0, 1.8])
+    t = np.linspace(0.0, 25.0, 251)
+    res = simulate(NOMINAL, schedule, t, initial=State(alpha=-1.0, omega_u=0.5, omega_l=0.5))
+    values = {name: getattr(NOMINAL, name) for name in NOMINAL.to_dict() if name != "name"}
+    out = integrate(KernelModel.paper(values), [-1.0, 0.5, 0.5, 0.0, 0.0, 0.0], [1, 1],
+                    schedule.times, schedule.values, t, t0=0.0, t_end=25.0, rtol=1e-9,
+                    atol=1e-12, max_step=stable_max_step(NOMINAL), max_steps=10**6,
+                    switch_capacity=2)  # a full switch buffer is enlarged and the run repeated
+    assert out.status == layout.OK and out.switch_t.size > 2
+    assert np.array_equal(out.y[:, layout.OMEGA_L], res.omega_l)
+    assert np.array_equal(out.switch_t, res.switches.t.to_numpy())
+
+
+class _FakeKernelFunction:
+    def __init__(self, cache_path):
+        self.stats = SimpleNamespace(cache_path=str(cache_path))
+        self.flushed = 0
+
+    def recompile(self):
+        self.flushed += 1
+
+
+def test_a_cache_compiled_under_another_fingerprint_is_flushed(tmp_path):
+    functions = [_FakeKernelFunction(tmp_path), _FakeKernelFunction(tmp_path)]
+    assert jit.refresh_stale_cache(functions, "a")  # no fingerprint recorded yet
+    assert not jit.refresh_stale_cache(functions, "a")
+    assert jit.refresh_stale_cache(functions, "b")
+    assert [f.flushed for f in functions] == [2, 2]
+
+
+def test_the_fingerprint_covers_every_kernel_module_and_the_slots(monkeypatch):
+    modules = {f.py_func.__module__ for f in jit.KERNEL_FUNCTIONS}
+    assert modules <= {m.__name__ for m in driver.KERNEL_MODULES}
+    before = jit.fingerprint(driver.KERNEL_MODULES)
+    monkeypatch.setattr(friction, "ES_THERMAL_BETA", friction.ES_THERMAL_BETA + 1)
+    assert jit.fingerprint(driver.KERNEL_MODULES) != before

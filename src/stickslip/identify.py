@@ -917,11 +917,6 @@ def make_segments(prepared: Sequence[Prepared], cond_index: Mapping[str, int],
     return out
 
 
-_KINDS = np.array([0, 1], dtype=np.int64)
-_ZOFF = np.array([4, 4], dtype=np.int64)
-_NZ = np.array([0, 0], dtype=np.int64)
-
-
 def _mode(at_rest: bool, omega: float, T_req: float, lo: float, hi: float) -> int:
     if not at_rest and omega != 0.0:
         return 1 if omega > 0 else -1
@@ -932,9 +927,6 @@ def simulate_segment(seg: Segment, v: Mapping[str, float], rtol: float,
                      correction: Sequence[float] = (0.0, 0.0, 0.0)) -> FloatArray:
     """Simulated ``[theta_u, theta_l]`` at the segment's samples (shape (n, 2)), from the
     measured initial state plus ``correction`` of ``(alpha, omega_u, omega_l)``."""
-    mech = np.array([v["J_u"], v["J_A"], v["k_theta"], v["k_m"], v.get("c_theta", 0.0)])
-    fparams = np.array([[v["T_su"], v["dT_su"], v["b_u"], v["db_u"], 0.0],
-                        [v["T_sl"], v["T_cl"], v["omega_sl"], v["delta_sl"], v["b_l"]]])
     y0 = seg.y0.copy()
     y0[:3] += correction
     u0 = seg.u_values[0]
@@ -952,10 +944,11 @@ def simulate_segment(seg: Segment, v: Mapping[str, float], rtol: float,
         y0[1] = 0.0
     if modes[1] == 0:
         y0[2] = 0.0
-    out = _sim._integrate(y0, modes, _KINDS, fparams, _ZOFF, _NZ, mech, seg.u_times,
-                          seg.u_values, float(seg.t_eval[0]), float(seg.t_eval[-1]),
-                          seg.t_eval, rtol, rtol * 1e-3, max_step, 2_000_000, 4096)
-    y = out[1]
+    out = _sim.integrate(_sim.KernelModel.paper(v), y0, modes, seg.u_times, seg.u_values,
+                         seg.t_eval, t0=seg.t_eval[0], t_end=seg.t_eval[-1], rtol=rtol,
+                         atol=rtol * 1e-3, max_step=max_step, max_steps=2_000_000,
+                         switch_capacity=4096)
+    y = out.y
     return np.column_stack([y[:, 3], y[:, 3] + y[:, 0]])
 
 

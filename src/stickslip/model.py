@@ -23,7 +23,9 @@ simulator never needs to know which law it runs:
 - ``n_states``: number of internal friction states (0 for the paper's static laws; a law with
   memory, dwell-time stiction or a thermal state declares its own and the state vector grows);
 - ``kernel_kind`` and ``kernel_params()``: the law's identity and parameters for the compiled
-  simulator (:mod:`stickslip.simulate`).
+  simulator (:mod:`stickslip.simulate`). The parameters go in the order of the dataclass's
+  fields, and :func:`kernel_slots` names each slot by its field, so that the kernel reads
+  ``fp[disc, ES_THERMAL_BETA]`` rather than a position (:mod:`stickslip.simulate.friction`).
 """
 
 from __future__ import annotations
@@ -66,6 +68,20 @@ def _sign(x: ArrayLike) -> FloatArray:
     return np.sign(np.asarray(x, dtype=float))
 
 
+def kernel_slots(law: type) -> dict[str, int]:
+    """Slot of each parameter of a friction law in its ``kernel_params()``, by name.
+
+    The slots are the order of the law's dataclass fields (its declaration), so a field added
+    anywhere moves the packing and the kernel's named slots together.
+    """
+    return {f.name: i for i, f in enumerate(dataclasses.fields(law))}
+
+
+def _kernel_params(law: FrictionLaw) -> FloatArray:
+    """The law's parameters in the order of :func:`kernel_slots`."""
+    return np.array([getattr(law, f.name) for f in dataclasses.fields(law)], dtype=float)
+
+
 @dataclass(frozen=True, slots=True)
 class AsymmetricCoulombViscous:
     """Upper-disc friction, eq. (3): ``T_cu(w) = T_su + dT_su sgn(w) + b_u |w| + db_u w``.
@@ -100,7 +116,7 @@ class AsymmetricCoulombViscous:
         return (-(self.T_su - self.dT_su), self.T_su + self.dT_su)
 
     def kernel_params(self) -> FloatArray:
-        return np.array([self.T_su, self.dT_su, self.b_u, self.db_u], dtype=float)
+        return _kernel_params(self)
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,9 +160,7 @@ class StribeckViscous:
         return (-self.T_sl, self.T_sl)
 
     def kernel_params(self) -> FloatArray:
-        return np.array(
-            [self.T_sl, self.T_cl, self.omega_sl, self.delta_sl, self.b_l], dtype=float
-        )
+        return _kernel_params(self)
 
 
 @dataclass(frozen=True, slots=True)
@@ -241,12 +255,7 @@ class ExtendedStribeck:
         return (-float(level), float(level))
 
     def kernel_params(self) -> FloatArray:
-        return np.array([
-            self.T_sl, self.T_cl, self.omega_sl, self.delta_sl, self.b_l, self.ripple,
-            self.ripple_phase, self.ripple_order, self.memory_tau, self.dwell_gain,
-            self.dwell_tau, self.dwell_reset_tau, self.thermal_beta, self.thermal_C,
-            self.thermal_h,
-        ], dtype=float)
+        return _kernel_params(self)
 
 
 def friction_torque(law: FrictionLaw, omega: ArrayLike) -> FloatArray:

@@ -1,10 +1,11 @@
 """A straightforward event-driven implementation on :func:`scipy.integrate.solve_ivp`.
 
-Same model, same mode logic as the compiled kernel in :mod:`stickslip.simulate`, written the
-way one would write it first: one ``solve_ivp(method="DOP853")`` call per mode segment with
+Same model, same mode logic as the compiled kernel (:mod:`.driver`), written the way one
+would write it first: one ``solve_ivp(method="DOP853")`` call per mode segment with
 terminal events, friction laws called as Python objects. It is the baseline of the speed
 benchmark and an independent cross-check of the kernel in the tests. Laws with internal states
-are not supported here.
+are not supported here. It returns what the kernel returns (:class:`.layout.KernelOutput`), so
+that :func:`stickslip.simulate.simulate` reads both alike (``method="solve_ivp"``).
 """
 
 from __future__ import annotations
@@ -12,12 +13,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-_STATUS_OK = 0
-_STATUS_FAILED = 2
+from .layout import OK, STEP_TOO_SMALL, STOP_END, KernelOutput
 
 
 def integrate_solve_ivp(params, laws, schedule, state, modes0, t0, t_end, t_eval, rtol, atol,
-                        max_step):
+                        max_step) -> KernelOutput:
+    """Model (1)-(4) from ``state`` in ``modes0`` at ``t0`` to ``t_end`` [s], sampled at
+    ``t_eval``, one ``solve_ivp`` call per mode segment (arguments as for the kernel)."""
     if laws[0].n_states or laws[1].n_states:
         raise NotImplementedError("the solve_ivp reference runs laws without internal states")
     k_m, k_theta, c_theta = params.k_m, params.k_theta, params.c_theta
@@ -64,7 +66,7 @@ def integrate_solve_ivp(params, laws, schedule, state, modes0, t0, t_end, t_eval
     mode_out = np.zeros((t_eval.size, 2), dtype=np.int8)
     switches: list[tuple[float, int, int, int]] = []
     n_steps = n_rhs = 0
-    status = _STATUS_OK
+    status = OK
     times = np.asarray(schedule.times)
     t = t0
     done = t_eval < t0
@@ -83,7 +85,7 @@ def integrate_solve_ivp(params, laws, schedule, state, modes0, t0, t_end, t_eval
         n_steps += sol.t.size - 1
         n_rhs += sol.nfev
         if sol.status == -1:
-            status = _STATUS_FAILED
+            status = STEP_TOO_SMALL
             break
         t_reach = float(sol.t[-1])
         take = ~done & (t_eval <= t_reach)
@@ -114,5 +116,6 @@ def integrate_solve_ivp(params, laws, schedule, state, modes0, t0, t_end, t_eval
                         switches.append((t, disc, 0, new))
                         modes[disc] = new
     sw = np.array(switches, dtype=float).reshape(-1, 4)
-    return (status, y_out, mode_out, sw[:, 0], sw[:, 1].astype(np.int8), sw[:, 2].astype(np.int8),
-            sw[:, 3].astype(np.int8), n_steps, 0, n_rhs, t, y, np.array(modes))
+    return KernelOutput(status, y_out, mode_out, sw[:, 0], sw[:, 1].astype(np.int8),
+                        sw[:, 2].astype(np.int8), sw[:, 3].astype(np.int8), n_steps, 0, n_rhs, t,
+                        y, np.array(modes), STOP_END, np.empty((0, 2)))
