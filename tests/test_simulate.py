@@ -395,7 +395,8 @@ def test_mechanical_slots_read_the_parameters_they_are_named_after():
     p = NOMINAL.replace(c_theta=0.013)
     model = KernelModel.from_parameters(p, p.upper_friction, p.lower_friction)
     for name in layout.MECH_FIELDS:
-        assert model.mech[getattr(layout, "MECH_" + name.upper())] == getattr(p, name), name
+        slot = getattr(layout, "MECH_" + name.upper())
+        assert model.params[layout.MECH, slot] == getattr(p, name), name
 
 
 def _laws_on_a_grid():
