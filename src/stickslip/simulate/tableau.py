@@ -14,7 +14,7 @@ steps as ``solve_ivp``.
 - ``E3``, ``E5`` (13): the 3rd- and 5th-order error estimators (scipy's error norm combines
   them, :func:`.dop853.error_norm`).
 - ``D`` (4 x 16): the coefficients of the dense output's last four polynomial terms (the first
-  three follow from the step's ends, :func:`.dop853.dense_coefficients`).
+  three follow from the step's ends, :func:`.dop853.dense_output`).
 
 scipy's licence (BSD 3-clause), under which this copy is made::
 
