@@ -88,7 +88,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..logs import Problem, _cut, _shown
+from ..logs import Problem, cut, quote
 from ..results import failure_of
 
 #: Columns of the summary before the parameters, and after them.
@@ -341,7 +341,7 @@ def read_history(path: str | Path) -> pd.DataFrame:
         header = next(reader, [])
         if tuple(header) != HISTORY_COLUMNS:
             raise fail("line 1", f"not a summary history: expected the columns "
-                       f"{','.join(HISTORY_COLUMNS)}, found {_cut(','.join(header))}")
+                       f"{','.join(HISTORY_COLUMNS)}, found {cut(','.join(header))}")
         for record in reader:
             if not record:
                 continue  # a blank line
@@ -349,13 +349,13 @@ def read_history(path: str | Path) -> pd.DataFrame:
                 bad.append((reader.line_num, f"has {len(record)} fields, expected "
                             f"{len(HISTORY_COLUMNS)} ({','.join(HISTORY_COLUMNS)})"))
             elif not re.fullmatch(r"[1-9][0-9]*", record[0]):
-                bad.append((reader.line_num, f"entry {_shown(record[0])} is not a whole "
+                bad.append((reader.line_num, f"entry {quote(record[0])} is not a whole "
                             "number >= 1"))
             else:
                 records.append(record)
     except csv.Error as err:
         raise fail(f"line {reader.line_num}",
-                   f"is not CSV ({_cut(str(err), 200)}): the file is damaged") from None
+                   f"is not CSV ({cut(str(err), 200)}): the file is damaged") from None
     if bad:
         line, what = bad[0]
         more = f" ({len(bad)} such lines in all)" if len(bad) > 1 else ""
@@ -419,9 +419,12 @@ def append_history(summary: pd.DataFrame, path: str | Path,
     return entry
 
 
-def _number(text: str) -> float | None:
+def summary_number(text: Any) -> float | None:
+    """A cell of ``summary.csv`` as a number; None for an empty, missing (NaN) or text cell."""
+    if text is None or text == "" or (isinstance(text, float) and math.isnan(text)):
+        return None
     try:
-        return float(text) if text != "" else None
+        return float(text)
     except ValueError:
         return None
 
@@ -455,7 +458,8 @@ def changes_since_other_data(summary: pd.DataFrame, history: pd.DataFrame) -> pd
             old, new = previous.get(column, ""), str(current.get(column, ""))
             if old == new:
                 continue
-            a, b = (None, None) if column in _TEXT_COLUMNS else (_number(old), _number(new))
+            a, b = ((None, None) if column in _TEXT_COLUMNS
+                    else (summary_number(old), summary_number(new)))
             rows.append({"condition": name, "column": column, "previous": old, "current": new,
                          "change": b - a if a is not None and b is not None else None,
                          "entry": entry, "recorded_at": ref["recorded_at"].iloc[0],
