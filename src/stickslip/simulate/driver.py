@@ -71,12 +71,15 @@ def samples_in_step(ws, t_eval, j, t, t_new, t_reach, h, truncated, mode, y_out,
     ``t`` to ``t_new`` of size ``h`` (from its dense output; the step's end exactly);
     returns the index of the next sample."""
     n_eval = t_eval.shape[0]
+    # The arrays are taken out of ``ws`` once: each access inside the loop would cost a
+    # reference-count update per sample.
+    y, y_new, F, ytmp = ws.y, ws.y_new, ws.F, ws.ytmp
     while j < n_eval and t_eval[j] <= t_reach:
         if t_eval[j] == t_new and not truncated:
-            y_out[j] = ws.y_new
+            y_out[j] = y_new
         else:
-            dense_eval(ws.y, ws.F, (t_eval[j] - t) / h, ws.ytmp)
-            y_out[j] = ws.ytmp
+            dense_eval(y, F, (t_eval[j] - t) / h, ytmp)
+            y_out[j] = ytmp
         mode_out[j, 0] = mode[0]
         mode_out[j, 1] = mode[1]
         j += 1
