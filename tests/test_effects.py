@@ -13,7 +13,8 @@ import pytest
 from stickslip import discrepancy as D
 from stickslip import rig
 from stickslip.effects import REGISTRY, candidates
-from stickslip.model import NOMINAL, ExtendedStribeck, Parameters
+from stickslip.model import NOMINAL, ExtendedStribeck, Parameters, kernel_slots
+from stickslip.simulate import friction as kernel_friction
 
 LAW_FIELDS = {f.name: f for f in dataclasses.fields(ExtendedStribeck)}
 PARAMETER_FIELDS = {f.name: f for f in dataclasses.fields(Parameters)}
@@ -35,6 +36,16 @@ def test_parameters_are_model_fields_with_units_and_defaults(name):
         assert field is not None, f"{name}: {p.name} is not a field of its model"
         assert field.default == p.default, (name, p.name, field.default, p.default)
     assert not set(effect.law_fields) & {"T_sl", "T_cl", "omega_sl", "delta_sl", "b_l"}
+
+
+@pytest.mark.parametrize("name", EFFECTS)
+def test_the_kernel_reads_every_friction_field_of_an_effect(name):
+    """The compiled law takes an effect's fields by name: each has its slot constant in
+    ``stickslip.simulate.friction`` (``ES_<FIELD>``), at the field's position in the packing."""
+    slots = kernel_slots(ExtendedStribeck)
+    for field in REGISTRY[name].law_fields:
+        constant = f"ES_{field.upper()}"
+        assert getattr(kernel_friction, constant, None) == slots[field], (name, constant)
 
 
 def _torques(params: Parameters, law: ExtendedStribeck) -> np.ndarray:
