@@ -119,6 +119,13 @@ class AsymmetricCoulombViscous:
         return _kernel_params(self)
 
 
+def stribeck_decay(omega: ArrayLike, omega_sl: ArrayLike, delta_sl: ArrayLike) -> FloatArray:
+    """The Stribeck part of eq. (4), ``exp(-|omega/omega_sl|^delta_sl)`` [-]: 1 at rest, 0 in
+    full-film lubrication. The one implementation outside the compiled kernel (whose copy,
+    :mod:`stickslip.simulate.friction`, is tested equal to the laws here)."""
+    return np.exp(-(np.abs(np.asarray(omega, dtype=float) / omega_sl) ** delta_sl))
+
+
 @dataclass(frozen=True, slots=True)
 class StribeckViscous:
     """Lower-disc friction, eq. (4): ``T_cl(w) = T_cl + (T_sl - T_cl) exp(-|w/omega_sl|^delta_sl)
@@ -139,7 +146,7 @@ class StribeckViscous:
 
     def T_c(self, omega: ArrayLike) -> FloatArray:
         w = np.abs(np.asarray(omega, dtype=float))
-        stribeck = (self.T_sl - self.T_cl) * np.exp(-((w / self.omega_sl) ** self.delta_sl))
+        stribeck = (self.T_sl - self.T_cl) * stribeck_decay(w, self.omega_sl, self.delta_sl)
         return self.T_cl + stribeck + self.b_l * w
 
     def dT_c(self, omega: ArrayLike) -> FloatArray:
@@ -153,7 +160,7 @@ class StribeckViscous:
                     z: ArrayLike | None = None) -> FloatArray:
         s = float(direction)
         w = np.asarray(omega, dtype=float)
-        stribeck = (self.T_sl - self.T_cl) * np.exp(-(np.abs(w / self.omega_sl) ** self.delta_sl))
+        stribeck = (self.T_sl - self.T_cl) * stribeck_decay(w, self.omega_sl, self.delta_sl)
         return s * (self.T_cl + stribeck) + self.b_l * w
 
     def static_limits(self, theta: float = 0.0, z: ArrayLike | None = None) -> tuple[float, float]:
@@ -245,12 +252,12 @@ class ExtendedStribeck:
         v_f, z_d, g, b, w_s = self._parts(theta, z)
         w = np.asarray(omega, dtype=float)
         v = v_f if self.memory_tau > 0.0 else w
-        decay = np.exp(-(np.abs(v / w_s) ** self.delta_sl))
+        decay = stribeck_decay(v, w_s, self.delta_sl)
         return g * direction * (self.T_cl + (self.T_sl + z_d - self.T_cl) * decay) + b * w
 
     def static_limits(self, theta: float = 0.0, z: ArrayLike | None = None) -> tuple[float, float]:
         v_f, z_d, g, _, w_s = self._parts(theta, z)
-        decay = np.exp(-(abs(v_f / w_s) ** self.delta_sl)) if self.memory_tau > 0.0 else 1.0
+        decay = stribeck_decay(v_f, w_s, self.delta_sl) if self.memory_tau > 0.0 else 1.0
         level = g * (self.T_cl + (self.T_sl + z_d - self.T_cl) * decay)
         return (-float(level), float(level))
 

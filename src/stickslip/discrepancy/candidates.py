@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..effects import REGISTRY, Constraint, Effect, candidates
+from ..model import stribeck_decay
 from .observations import BLOCKS, Observations
 
 if TYPE_CHECKING:
@@ -65,10 +66,6 @@ CONSTRAINT_ORDER: tuple[str, ...] = ("string_damping", "dwell_stiction", "positi
 def effects_of(model: Model) -> list[Effect]:
     """The registered effects among a model's extensions, in :data:`CANDIDATES` order."""
     return [REGISTRY[e] for e in model.extensions if e in REGISTRY]
-
-
-def stribeck_decay(v: FloatArray, omega_sl: float, delta_sl: float) -> FloatArray:
-    return np.exp(-(np.abs(v / omega_sl) ** delta_sl))
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ import pandas as pd
 from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
-from ..model import NOMINAL
+from ..model import NOMINAL, stribeck_decay
 from ..signals import intervals, sample_interval, window_samples
 from ..weakform import run_windows, window_length
 from .identifiability import (
@@ -181,7 +181,7 @@ def _stribeck_integrals(win: _Windows, omega_sl: FloatArray, delta_sl: FloatArra
     """Per window: int exp(-|w_l/omega_sl|^delta_sl) phi dt, with its condition's values."""
     lengths = np.diff(np.append(win.starts, win.omega.size))
     cond = np.repeat(win.condition, lengths)
-    return win.window_sums(np.exp(-(np.abs(win.omega / omega_sl[cond]) ** delta_sl[cond])))
+    return win.window_sums(stribeck_decay(win.omega, omega_sl[cond], delta_sl[cond]))
 
 
 def _design(up: _Windows, lo: _Windows, lin: ParameterLayout, known: list[dict[str, float]],
