@@ -99,6 +99,9 @@ KIND_PERIODIC = "periodic"
 #: Kinds of a periodic orbit: without stick, and with stick-slip (the regime's word).
 ORBIT_SLIP = "slip"
 ORBIT_STICK_SLIP = "stick_slip"
+#: The kinds of orbit in words: the notes of ``points.json``, the log and the report speak of
+#: "a stick-slip branch", the files' ``orbit`` column holds the kind itself.
+ORBIT_WORDS = {ORBIT_SLIP: "slip", ORBIT_STICK_SLIP: "stick-slip"}
 
 FAILED, SKIPPED = "failed", "skipped"
 

@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..results import ORBIT_SLIP, ORBIT_STICK_SLIP
+from ..results import ORBIT_SLIP, ORBIT_STICK_SLIP, ORBIT_WORDS
 from .following import BranchPoint, Segment, follow, hopf_end
-from .maps import ORBIT_WORDS, FloatArray, Shooting
+from .maps import FloatArray, Shooting
 from .starts import from_hopf, from_seed, slip_from_grazing, stick_slip_from_grazing
 
 log = logging.getLogger(__name__)

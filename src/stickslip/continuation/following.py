@@ -32,9 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..results import ORBIT_SLIP, ORBIT_STICK_SLIP
+from ..results import ORBIT_SLIP, ORBIT_STICK_SLIP, ORBIT_WORDS
 from .maps import (
-    ORBIT_WORDS,
     FixedPointSystem,
     FloatArray,
     MapReturn,

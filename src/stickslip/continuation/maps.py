@@ -266,11 +266,6 @@ class SlipSystem(FixedPointSystem):
         return tuple(complex(v) for v in sorted(ev, key=lambda z: -abs(z)))
 
 
-#: The kinds of orbit in words: the notes of ``points.json`` and the log speak of "a stick-slip
-#: branch", the files' ``orbit`` column holds the kind itself.
-ORBIT_WORDS = {ORBIT_SLIP: "slip", ORBIT_STICK_SLIP: "stick-slip"}
-
-
 @dataclass(frozen=True, slots=True)
 class Shooting:
     """The return maps of one parameter set and their two fixed-point systems: what the path

@@ -24,7 +24,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from ..model import Parameters
-from ..results import KIND_PERIODIC
+from ..results import KIND_PERIODIC, ORBIT_WORDS
 from .diagrams import (
     diagram_branches,
     plot_bifurcation_diagram,
@@ -59,7 +59,8 @@ def branches_table(table: pd.DataFrame, points: Mapping[str, Any]) -> pd.DataFra
     for name, df in diagram_branches(table):
         extra = info.get(name, {})
         rows.append({"branch": name, "kind": df.kind.iloc[0],
-                     "orbit": df.orbit.iloc[0] if df.kind.iloc[0] == KIND_PERIODIC else "",
+                     "orbit": (ORBIT_WORDS.get(df.orbit.iloc[0], df.orbit.iloc[0])
+                               if df.kind.iloc[0] == KIND_PERIODIC else ""),
                      "u_c from [V]": float(df.u_c.min()), "u_c to [V]": float(df.u_c.max()),
                      "rows": len(df), "stable": "yes" if df.stable.all() else (
                          "no" if not df.stable.any() else "partly"),
