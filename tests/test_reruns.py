@@ -363,11 +363,11 @@ def test_long_jobs_log_their_progress_to_the_rule_log(e2e_run):
 
 # -- (f) a figure's style changed ----------------------------------------------------------------
 @pytest.mark.slow
-def test_style_change_reruns_only_figures_sections_and_the_report(e2e_run, workflow_rules,
-                                                                  tmp_path):
+def test_style_change_reruns_only_figures_sections_and_the_report(e2e_run, tmp_path):
     """The science never draws: an edit of ``stickslip.report.style`` (on a copy of the
     package, imported through ``PYTHONPATH``) reruns every figure, the sections and the report,
-    and no job that computes. Rerun trigger ``mtime`` only: the copy's sources are other paths,
+    and no job that computes (every drawing rule the run had: it has no friction variants).
+    Rerun trigger ``mtime`` only: the copy's sources are other paths,
     which the trigger ``input`` would count as a change of every job."""
     workdir = copy_workdir(e2e_run.workdir, tmp_path / "run")
     package = tmp_path / "src" / "stickslip"
@@ -377,8 +377,11 @@ def test_style_change_reruns_only_figures_sections_and_the_report(e2e_run, workf
     jobs = dry_run(workdir, "--rerun-triggers", "mtime",
                    env={"PYTHONPATH": str(package.parent)})
     rules = {name.split("[")[0] for name in jobs}
-    assert rules <= DRAWING_RULES | REPORT_RULES, {
-        name: reason for name, reason in jobs.items()
-        if name.split("[")[0] not in DRAWING_RULES | REPORT_RULES}
-    assert DRAWING_RULES & workflow_rules <= rules, sorted(DRAWING_RULES & workflow_rules - rules)
+    # the model section is a section too, of the parameter sets' class
+    allowed = DRAWING_RULES | REPORT_RULES | {"build_model_section"}
+    assert rules <= allowed, {name: reason for name, reason in jobs.items()
+                              if name.split("[")[0] not in allowed}
+    drawn = DRAWING_RULES & {name.split("[")[0] for name in parse_jobs(e2e_run.stdout)}
+    assert drawn, "the run drew no figure"
+    assert drawn <= rules, sorted(drawn - rules)
     assert "render_report" in rules
