@@ -17,6 +17,10 @@ parameter_sets:
 data:
   raw: data/raw          # directory of the raw measurement logs, one sub-directory per condition
 
+# Threads of the heavy jobs (identify_models); Snakemake caps a job's threads at --cores. The
+# results do not depend on it.
+threads: 2
+
 # Motor amplifier: range of the input voltage u [V] (used by the log loader).
 amplifier:
   u_min: -10.0           # [V]

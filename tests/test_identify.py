@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -197,6 +198,66 @@ def test_without_a_stribeck_drop_its_shape_is_held():
         assert "Stribeck" in doc["parameters"][name]["reason"]
     assert doc["parameters"]["T_sl"]["value"] == pytest.approx(0.06, abs=0.005)
     assert doc["parameters"]["T_cl"]["value"] == pytest.approx(0.06, abs=0.005)
+
+
+def test_holding_repeats_until_no_direction_is_left_and_holds_the_stribeck_shape_whole(
+        nominal_condition, monkeypatch):
+    # As on flat friction beside a good condition: the shooting equations leave the Stribeck
+    # shape open after stage 1 kept it, and with the shape held, another direction. Each is
+    # held in turn (the shape as a pair) instead of failing the group after one round.
+    from stickslip.identify import joint
+    from stickslip.identify.identifiability import Direction
+
+    seen = []
+
+    def output_error(runs, names, cond_index, known, ee, settings, threads=1):
+        held = set(ee.held[0])
+        seen.append(held)
+        open_ = ([Direction({("delta_sl", "0"): -0.8, ("omega_sl", "0"): 0.6}, 1e-12)]
+                 if "delta_sl" not in held else
+                 [Direction({("db_u", "shared"): 1.0}, 0.0)] if "db_u" not in held else [])
+        return SimpleNamespace(undetermined=open_, parameters=lambda c: None)
+
+    monkeypatch.setattr(joint, "fit_output_error", output_error)
+    settings = IdentificationSettings(bootstrap=0)
+    joint._identify_group([nominal_condition], {"nominal": [
+        prepare_run("nominal", r, settings) for r in nominal_condition.runs]}, settings, None)
+    assert [sorted(h) for h in seen] == [[], ["delta_sl", "omega_sl"],
+                                         ["db_u", "delta_sl", "omega_sl"]]
+
+
+def test_a_group_that_cannot_be_fitted_jointly_is_identified_member_by_member(
+        nominal_condition, monkeypatch):
+    from stickslip.identify import joint
+
+    real = joint._identify_group
+
+    def group(conditions, *args):
+        if len(conditions) > 1:
+            raise joint._Unidentifiable("the data do not determine the combination x")
+        return real(conditions, *args)
+
+    monkeypatch.setattr(joint, "_identify_group", group)
+    twin = dataclasses.replace(nominal_condition,
+                               info=dataclasses.replace(nominal_condition.info, id="twin"))
+    result = identify([nominal_condition, twin],
+                      IdentificationSettings(output_error=False, bootstrap=0))
+    assert result.status == {"nominal": "alone", "twin": "alone"}
+    assert all("joint fit failed" in result.notes[n] for n in ("nominal", "twin"))
+    assert _within_tolerance(result.values[0], NOMINAL) == {}
+
+
+def test_a_flat_condition_beside_a_good_one_spoils_neither(nominal_condition):
+    # Stage 1 holds the flat condition's Stribeck shape; in the joint output-error fit the
+    # good condition still fits its own, and the held pair is no direction of the fit.
+    flat = NOMINAL.replace(T_sl=0.06, T_cl=0.06, b_l=0.02)
+    result = identify([_condition("flat", flat, seed=4), nominal_condition],
+                      IdentificationSettings(bootstrap=20))
+    assert result.status == {"flat": "joint", "nominal": "joint"}
+    doc = result.to_dict(0)
+    assert {n for n in ("omega_sl", "delta_sl")
+            if doc["parameters"][n]["status"] == "undetermined"} == {"omega_sl", "delta_sl"}
+    assert _within_tolerance(result.values[1], NOMINAL) == {}
 
 
 def test_a_scale_must_be_known():

@@ -19,7 +19,7 @@ rule identify_models:
         IDENTIFY_LOG,
     benchmark:
         "benchmarks/out/identify_models.tsv"
-    threads: 1
+    threads: config["threads"]
     resources:
         mem_mb=4000,
         runtime=60,

@@ -151,6 +151,14 @@ properties:
       output_error: {type: boolean, default: true, description: "run the multiple-shooting stage"}
       rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-8,
              description: "simulator tolerance in the output-error stage"}
+      max_iterations: {type: integer, minimum: 1, default: 40,
+                       description: "most Levenberg-Marquardt iterations of the output-error stage"}
+      step_tolerance: {type: number, exclusiveMinimum: 0, default: 0.05,
+                       description: "converged once the Gauss-Newton step is below this many standard errors"}
+      min_decrease: {type: number, minimum: 0, default: 0.5,
+                     description: "a step lowering chi^2 by less than twice this is not significant"}
+      stall_iterations: {type: integer, minimum: 1, default: 3,
+                         description: "stop after this many insignificant steps in a row (not converged)"}
       poorly_determined: {type: number, exclusiveMinimum: 0, default: 0.1,
                           description: "relative standard error above which a parameter is flagged"}
       seed: {type: integer, default: 0, description: "seed of the bootstrap"}
@@ -204,6 +212,14 @@ properties:
                    description: "voltage step of the extended model's diagram [V]"}
       unit_s: {type: number, exclusiveMinimum: 0, default: 10.0,
                description: "length of the stretches of a run that are the units of the held-out tests [s]"}
+
+  threads:
+    description: >-
+      threads of the heavy jobs (identify_models); Snakemake caps a job's threads at --cores.
+      Results do not depend on it.
+    type: integer
+    minimum: 1
+    default: 2
 
   amplifier:
     description: >-

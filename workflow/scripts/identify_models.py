@@ -27,7 +27,7 @@ settings = IdentificationSettings.from_mapping(snakemake.params.settings)
 folders = snakemake.params.folders
 conditions = [load_condition(folder, snakemake.params.loader) for folder in folders]
 try:
-    result = identify(conditions, settings)
+    result = identify(conditions, settings, threads=snakemake.threads)
     document, samples = result_document(result, settings), friction_fit_table(result)
 except Exception as err:  # noqa: BLE001 - recorded for every condition, shown in the report
     logging.error("the identification failed:\n%s", traceback.format_exc())

@@ -38,6 +38,7 @@ from .settings import (
     FIT_NAMES,
     MAX_LOG_SE,
     MIN_DROP,
+    STRIBECK_SHAPE,
     UPPER_NAMES,
     IdentificationSettings,
 )
@@ -47,7 +48,7 @@ FloatArray = npt.NDArray[np.float64]
 #: The parameters that enter the weak-form equations linearly (``dT_l = T_sl - T_cl``), and
 #: the Stribeck shape, fitted by variable projection.
 _LINEAR = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u", "J_A", "T_cl", "dT_l", "b_l")
-_NONLINEAR = ("omega_sl", "delta_sl")
+_NONLINEAR = STRIBECK_SHAPE
 
 
 @dataclass(frozen=True, slots=True)

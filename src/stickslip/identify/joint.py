@@ -12,23 +12,24 @@ import pandas as pd
 
 from ..logs import Condition
 from .equation_error import fit_equation_error, labeller
-from .identifiability import Undetermined, held_value, holdable
+from .identifiability import Direction, Undetermined, held_value, holdable
 from .output_error import fit_output_error
 from .prepare import Prepared, prepare_run
 from .results import Identification, IdentificationResult, flagged_result
 from .screening import consistency, screen_condition
-from .settings import FIT_NAMES, IdentificationSettings
+from .settings import FIT_NAMES, STRIBECK_SHAPE, IdentificationSettings
 
 log = logging.getLogger(__name__)
 
 
-def identify(conditions: Sequence[Condition], settings: IdentificationSettings | None = None
-             ) -> Identification:
+def identify(conditions: Sequence[Condition], settings: IdentificationSettings | None = None,
+             threads: int = 1) -> Identification:
     """Identify every condition's model: screen each condition, fit those that may share
     parameters jointly and the others alone (stage 1, then stage 2 unless disabled).
 
     Parameters the data do not determine are held at ``settings.defaults`` or else at
-    :data:`stickslip.identify.identifiability.DEFAULTS`.
+    :data:`stickslip.identify.identifiability.DEFAULTS`. ``threads``: for stage 2's
+    simulations (the result does not depend on it).
     """
     settings = settings or IdentificationSettings()
     defaults = settings.defaults
@@ -52,11 +53,20 @@ def identify(conditions: Sequence[Condition], settings: IdentificationSettings |
         ([name], dataclasses.replace(settings, shared=())) for name in apart]
     by_name = {c.id: c for c in conditions}
     groups = []
-    for members, group_settings in plan:
+    while plan:
+        members, group_settings = plan.pop(0)
         try:
             result = _identify_group([by_name[n] for n in members], prepared, group_settings,
-                                     defaults)
+                                     defaults, threads)
         except _Unidentifiable as err:
+            if len(members) > 1:
+                # One condition must not spoil the others: identify each member alone.
+                log.warning("the joint fit of %s failed (%s); identifying each alone",
+                            ", ".join(members), err)
+                for n in members:
+                    apart[n] = f"the joint fit failed ({err}), so identified alone"
+                plan[:0] = [([n], dataclasses.replace(settings, shared=())) for n in members]
+                continue
             for n in members:
                 status[n], notes[n] = "failed", str(err)
             log.warning("%s cannot be identified: %s", ", ".join(members), err)
@@ -75,8 +85,8 @@ class _Unidentifiable(ValueError):
 
 
 def _identify_group(conditions: Sequence[Condition], prepared: Mapping[str, list[Prepared]],
-                    settings: IdentificationSettings,
-                    defaults: Mapping[str, float] | None) -> IdentificationResult:
+                    settings: IdentificationSettings, defaults: Mapping[str, float] | None,
+                    threads: int = 1) -> IdentificationResult:
     """Stages 1 and 2 for conditions fitted together (sharing ``settings.shared``)."""
     names = [c.id for c in conditions]
     cond_index = {n: i for i, n in enumerate(names)}
@@ -97,28 +107,18 @@ def _identify_group(conditions: Sequence[Condition], prepared: Mapping[str, list
         corr = [pd.DataFrame() for _ in names]
         result = flagged_result(names, ee.values, ses, corr, stats, settings, known, ee)
     else:
-        result = fit_output_error(runs, names, cond_index, known, ee, settings)
-        if result.undetermined:
-            # Directions the shooting equations leave open: hold what can be held, once.
-            label_text = labeller(names)
-            held = [dict(h) for h in ee.held]
-            for d in result.undetermined:
-                options = [lab for lab in d.components if holdable(lab[0], defaults)]
-                if not options:
-                    raise _Unidentifiable(
-                        f"the data do not determine the combination {d.text(label_text)}, "
-                        "and none of its parameters has a value to hold")
-                name, which = max(options, key=lambda lab: abs(d.components[lab]))
-                value, why = held_value(name, defaults)
-                for c in (range(len(names)) if which == "shared" else [int(which)]):
-                    held[c][name] = Undetermined(value, why, (
-                        f"the output-error fit determines only the combination "
-                        f"{d.text(label_text)} (singular value {d.ratio:.1e} of the largest)"))
-            ee = dataclasses.replace(ee, held=held)
-            result = fit_output_error(runs, names, cond_index, known, ee, settings)
-            if result.undetermined:
+        result = fit_output_error(runs, names, cond_index, known, ee, settings, threads)
+        held = [dict(h) for h in ee.held]
+        # Directions the shooting equations leave open: hold what can be held and refit until
+        # none is left; holding one parameter can leave its partner open in turn (one of the
+        # Stribeck shape on flat friction). A round that can hold nothing more fails the group.
+        while result.undetermined:
+            if not sum(_hold_along(d, held, names, known, defaults)
+                       for d in result.undetermined):
                 raise _Unidentifiable("the data do not determine the combination "
-                                      f"{result.undetermined[0].text(label_text)}")
+                                      f"{result.undetermined[0].text(labeller(names))}")
+            ee = dataclasses.replace(ee, held=held)
+            result = fit_output_error(runs, names, cond_index, known, ee, settings, threads)
     for c, name in enumerate(names):
         try:
             result.parameters(c)
@@ -126,4 +126,34 @@ def _identify_group(conditions: Sequence[Condition], prepared: Mapping[str, list
             raise _Unidentifiable(f"the identified model of {name} is not physical: {err}"
                                   ) from None
     return result
+
+
+def _hold_along(d: Direction, held: list[dict[str, Undetermined]], names: Sequence[str],
+                known: Sequence[Mapping[str, float]], defaults: Mapping[str, float] | None
+                ) -> int:
+    """Hold (in ``held``, per condition) the holdable parameter with the largest component of
+    the undetermined direction ``d``; the whole Stribeck shape of a condition if it is one of
+    the shape's pair, as stage 1 does. Returns how many parameters it newly held."""
+    label_text = labeller(list(names))
+    options = [lab for lab in d.components if holdable(lab[0], defaults)]
+    if not options:
+        raise _Unidentifiable(f"the data do not determine the combination "
+                              f"{d.text(label_text)}, and none of its parameters has a value "
+                              "to hold")
+    name, which = max(options, key=lambda lab: abs(d.components[lab]))
+    group = STRIBECK_SHAPE if name in STRIBECK_SHAPE else (name,)
+    why = (f"the output-error fit determines only the combination {d.text(label_text)} "
+           f"(singular value {d.ratio:.1e} of the largest)")
+    count = 0
+    for c in (range(len(names)) if which == "shared" else [int(which)]):
+        for n in group:
+            if n in known[c] or n in held[c] or not holdable(n, defaults):
+                continue
+            count += 1
+            log.info("holding %s of %s: %s", n, names[c], why)
+            value, held_at = held_value(n, defaults)
+            held[c][n] = Undetermined(value, held_at, why if n == name else
+                                      f"{why}; held with {name}: the Stribeck shape is held "
+                                      "whole")
+    return count
 

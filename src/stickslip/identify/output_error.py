@@ -6,13 +6,30 @@ start from measured states (:func:`make_segments`, :func:`simulate_segment`); th
 the simulated minus the measured angles of both discs in encoder counts, minimised by
 Levenberg-Marquardt over the model parameters and each segment's initial-state corrections
 (:func:`fit_output_error`), started from stage 1's estimates.
+
+**Stopping.** Each iteration first computes the full Gauss-Newton step of the model
+parameters (the segments' corrections eliminated, the bounds applied) and its length in
+standard errors, ``sqrt(dg' S dg / s^2)`` with ``S`` the reduced normal matrix and ``s^2`` the
+residual variance. The fit has *converged* when that step is below
+``settings.step_tolerance`` (0.05: no further iteration can move any parameter by more than
+5 % of its standard error, nor shift its 95 % interval by more than 3 % of its half-width); a
+gradient and a step test in one, in the units the results are read in. (The step's length
+bounds every single parameter's move in its own standard errors.) It *stops without converging*, and says so in ``params.json`` (``statistics``:
+``converged``, ``stopping``, ``optimizer``) and in a warning, when ``settings.stall_iterations``
+accepted steps in a row each lower chi^2 by less than ``2 settings.min_decrease`` (a change no
+test could notice: the misspecified model creeps along a valley), when no damped step lowers
+the cost, or after ``settings.max_iterations``. The scale ``s^2`` makes both tests independent
+of how well the model fits: a model that lacks part of the physics has a large ``s^2``, and
+its valley is judged in its own units.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -29,6 +46,15 @@ from .settings import FIT_NAMES, LOWER_BOUNDS, UPPER_BOUNDS, IdentificationSetti
 
 log = logging.getLogger(__name__)
 FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class Stop:
+    """Why the Levenberg-Marquardt iteration stopped: ``kind`` is ``converged``,
+    ``no_significant_decrease``, ``no_decrease`` or ``max_iterations``."""
+
+    kind: str
+    reason: str
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,13 +162,40 @@ def simulate_segment(seg: Segment, v: Mapping[str, float], rtol: float,
 
 
 
+def _reduced(A, B, r, H_gg, b_g, lam):
+    """The damped normal equations of the model parameters, each segment's corrections
+    eliminated (Schur complement), and per segment what recovers its corrections' step."""
+    S = H_gg + lam * np.diag(np.diag(H_gg) + 1e-12)
+    s_vec = b_g.copy()
+    parts = []
+    for Ai, Bi, ri in zip(A, B, r, strict=True):
+        BtB = Bi.T @ Bi
+        M_inv = np.linalg.pinv(BtB + lam * np.diag(np.diag(BtB) + 1e-12))
+        AtB = Ai.T @ Bi
+        S -= AtB @ M_inv @ AtB.T
+        s_vec -= AtB @ M_inv @ (Bi.T @ ri)
+        parts.append((M_inv, Bi.T @ ri, AtB))
+    return S, s_vec, parts
+
+
 def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
                      cond_index: Mapping[str, int], known: Sequence[Mapping[str, float]],
-                     ee: EquationErrorFit, settings: IdentificationSettings
+                     ee: EquationErrorFit, settings: IdentificationSettings, threads: int = 1
                      ) -> IdentificationResult:
     """Stage 2 over the conditions ``names`` fitted together, from stage 1's ``ee`` (its held
     parameters stay held); standard errors from the Jacobian (each segment's corrections
-    eliminated) and a block bootstrap over segments, the larger reported."""
+    eliminated) and a block bootstrap over segments, the larger reported. The segments'
+    simulations run on ``threads`` threads; the result is the same for any number."""
+    if threads <= 1:
+        return _fit_output_error(prepared, names, cond_index, known, ee, settings, map)
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        return _fit_output_error(prepared, names, cond_index, known, ee, settings, pool.map)
+
+
+def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
+                      cond_index: Mapping[str, int], known: Sequence[Mapping[str, float]],
+                      ee: EquationErrorFit, settings: IdentificationSettings,
+                      pool_map: Callable[..., Iterable[Any]]) -> IdentificationResult:
     nc = len(names)
     # Held parameters (not determined by the data) are fixed like known ones.
     fixed = [{**known[c], **{n: h.value for n, h in ee.held[c].items()}} for c in range(nc)]
@@ -199,7 +252,7 @@ def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
 
     def all_residuals(g, d):
         vals = [values_of(g, c) for c in range(nc)]
-        return [seg_residual(i, vals, d[i]) for i in range(len(segments))]
+        return list(pool_map(lambda i: seg_residual(i, vals, d[i]), range(len(segments))))
 
     # Columns of g that move together in one finite-difference pass: a parameter's copies in
     # different conditions touch disjoint segments.
@@ -208,30 +261,41 @@ def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
         passes.setdefault(name, set()).add(k)
     by_cond = [[i for i, sg in enumerate(segments) if sg.condition == c] for c in range(nc)]
 
+    # Forward-difference step: the square root of the simulator's relative accuracy balances
+    # truncation against the integrator's noise (1e-5 put the noise at the scale of the
+    # standard errors of the best-determined parameters, k_theta and J_A).
+    h_rel = float(np.sqrt(settings.rtol))
+
     def jacobians(g, d, r):
+        """Forward differences; every column's simulations in one pool (the kernel releases
+        the GIL), each writing its own column, so the result does not depend on the threads."""
         A = [np.zeros((ri.size, n_g)) for ri in r]
         B = [np.zeros((ri.size, k)) for ri, k in zip(r, n_d, strict=True)]
+        tasks = []  # (matrix, column, segment, parameter values, corrections, step)
         for name, cols in passes.items():
             gp = g.copy()
             steps = {}
             for k in cols:
-                h = 1e-5 * max(abs(g[k]), 1e-3)
-                gp[k] += h
-                steps[k] = h
+                steps[k] = h_rel * max(abs(g[k]), 1e-3)
+                gp[k] += steps[k]
             vals = [values_of(gp, c) for c in range(nc)]
-            for k in cols:
-                conds = [c for c in range(nc) if lay.index.get((name, c)) == k]
-                for c in conds:
-                    for i in by_cond[c]:
-                        A[i][:, k] = (seg_residual(i, vals, d[i]) - r[i]) / steps[k]
+            for c in range(nc):
+                if name in free[c]:  # a known or held copy is no column of this fit
+                    k = lay.index[(name, c)]
+                    tasks += [(A[i], k, i, vals, d[i], steps[k]) for i in by_cond[c]]
         vals = [values_of(g, c) for c in range(nc)]
-        for j in range(3):
-            for i in range(len(segments)):
-                if j < n_d[i]:
-                    dp = d[i].copy()
-                    h = 1e-5
-                    dp[j] += h
-                    B[i][:, j] = (seg_residual(i, vals, dp) - r[i]) / h
+        for i in range(len(segments)):
+            for j in range(n_d[i]):
+                dp = d[i].copy()
+                dp[j] += h_rel
+                tasks.append((B[i], j, i, vals, dp, h_rel))
+
+        def column(task):
+            M, col, i, v, di, h = task
+            M[:, col] = (seg_residual(i, v, di) - r[i]) / h
+
+        for _ in pool_map(column, tasks):
+            pass
         return A, B
 
     def cost(r):
@@ -242,25 +306,29 @@ def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
     g = g0.copy()
     r = all_residuals(g, d)
     c0 = cost(r)
+    dof = max(1, sum(ri.size for ri in r) - n_g - sum(n_d))
     lam = 1e-3
-    n_iter = 0
-    message = "maximum number of iterations reached"
-    for n_iter in range(1, 41):
+    n_iter, gn_step_se = 0, float("nan")
+    stop = Stop("max_iterations", f"the iteration limit ({settings.max_iterations}) was "
+                "reached before any convergence test held")
+    small = 0  # consecutive accepted steps without a significant decrease
+    for n_iter in range(1, settings.max_iterations + 1):
         A, B = jacobians(g, d, r)
         H_gg = sum(Ai.T @ Ai for Ai in A)
         b_g = sum(Ai.T @ ri for Ai, ri in zip(A, r, strict=True))
+
+        # Gradient test: the full Gauss-Newton step (within the bounds), in standard errors.
+        S0, s0, _ = _reduced(A, B, r, H_gg, b_g, 0.0)
+        s2 = 2.0 * cost(r) / dof
+        step = np.clip(g - np.linalg.lstsq(S0, s0, rcond=None)[0], lb, ub) - g
+        gn_step_se = float(np.sqrt(max(float(step @ S0 @ step), 0.0) / s2))
+        if gn_step_se < settings.step_tolerance:
+            stop = Stop("converged", f"the Gauss-Newton step is {gn_step_se:.2g} standard "
+                        f"errors (below {settings.step_tolerance:g})")
+            break
         improved = False
         while lam < 1e10:
-            S = H_gg + lam * np.diag(np.diag(H_gg) + 1e-12)
-            s_vec = b_g.copy()
-            parts = []
-            for Ai, Bi, ri in zip(A, B, r, strict=True):
-                BtB = Bi.T @ Bi
-                M_inv = np.linalg.pinv(BtB + lam * np.diag(np.diag(BtB) + 1e-12))
-                AtB = Ai.T @ Bi
-                S -= AtB @ M_inv @ AtB.T
-                s_vec -= AtB @ M_inv @ (Bi.T @ ri)
-                parts.append((M_inv, Bi.T @ ri, AtB))
+            S, s_vec, parts = _reduced(A, B, r, H_gg, b_g, lam)
             dg = -np.linalg.lstsq(S, s_vec, rcond=None)[0]
             g_new = np.clip(g + dg, lb, ub)
             dg = g_new - g
@@ -270,19 +338,27 @@ def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
             c_new = cost(r_new)
             if c_new < cost(r):
                 improved = True
-                rel = (cost(r) - c_new) / max(cost(r), 1e-300)
+                decrease = (cost(r) - c_new) / s2  # half the decrease of chi^2
                 g, d, r = g_new, d_new, r_new
                 lam = max(lam / 3.0, 1e-9)
                 break
             lam *= 4.0
-        log.info("output error: iteration %d, cost %.6g (start %.6g), lambda %.1e", n_iter,
-                 cost(r), c0, lam)
+        log.info("output error: iteration %d, cost %.6g (start %.6g), lambda %.1e, "
+                 "Gauss-Newton step %.3g standard errors", n_iter, cost(r), c0, lam,
+                 gn_step_se)
         if not improved:
-            message = "no further decrease of the cost"
+            stop = Stop("no_decrease", "no step along the gradient decreases the cost")
             break
-        if rel < 1e-7 or np.all(np.abs(dg) <= 1e-7 * np.maximum(np.abs(g), 1e-6)):
-            message = "converged (relative cost decrease or step below tolerance)"
+        small = small + 1 if decrease < settings.min_decrease else 0
+        if small >= settings.stall_iterations:
+            stop = Stop("no_significant_decrease", (
+                f"{small} steps in a row decreased chi^2 by less than "
+                f"{2 * settings.min_decrease:g} while the Gauss-Newton step stayed at "
+                f"{gn_step_se:.2g} standard errors: the model follows a valley it cannot "
+                "leave, as a model that lacks part of the physics does"))
             break
+    converged = stop.kind == "converged"
+    message = ("converged: " if converged else "not converged: ") + stop.reason
 
     log.info("output error: %s after %d iterations; standard errors (Jacobian, %d bootstrap "
              "replicates)", message, n_iter, settings.bootstrap)
@@ -290,8 +366,7 @@ def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
     # complement), leaving its contribution S_i, g_i to the normal equations of the model
     # parameters.
     A, B = jacobians(g, d, r)
-    n_res = sum(ri.size for ri in r)
-    s2 = 2.0 * cost(r) / max(1, n_res - n_g - sum(n_d))
+    s2 = 2.0 * cost(r) / dof
     S_i, g_i = [], []
     for Ai, Bi, ri in zip(A, B, r, strict=True):
         BtB_inv = np.linalg.pinv(Bi.T @ Bi)
@@ -299,9 +374,16 @@ def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
         S_i.append(Ai.T @ Ai - AtB @ BtB_inv @ AtB.T)
         g_i.append(Ai.T @ ri - AtB @ BtB_inv @ (Bi.T @ ri))
     S_i, g_i = np.array(S_i), np.array(g_i)
-    # After the fit: directions the shooting equations do not determine either.
-    w, Q = np.linalg.eigh(0.5 * (S_i.sum(axis=0) + S_i.sum(axis=0).T))
-    undetermined = null_directions(np.sqrt(np.clip(w, 0.0, None))[:, None] * Q.T, lay.labels)
+    # After the fit: directions the shooting equations do not determine either. Judged on the
+    # Jacobian with each segment's corrections projected out, stacked, not on the normal
+    # equations S_i: those square its condition, and their smallest eigenvalues are rounding
+    # (about 1e-16 of the largest) where the criterion needs singular values to 1e-8.
+    # Only the columns fitted: the layout also holds a name's slot in conditions where it is
+    # known or held (a zero column there, not a direction of this fit).
+    fitted = sorted({lay.index[(n, c)] for c in range(nc) for n in free[c]})
+    undetermined = null_directions(np.concatenate(
+        [Ai[:, fitted] - Bi @ np.linalg.lstsq(Bi, Ai[:, fitted], rcond=None)[0]
+         for Ai, Bi in zip(A, B, strict=True)]), [lay.labels[k] for k in fitted])
     cov = to_physical @ (s2 * np.linalg.pinv(S_i.sum(axis=0))) @ to_physical.T
     se_jac = np.sqrt(np.clip(np.diag(cov), 0, None))
     # Block bootstrap over segments (one per slip phase: cycles), stratified by condition and
@@ -339,7 +421,8 @@ def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
             "residuals": int(upper.size + lower.size),
             "rms_theta_u_counts": float(np.sqrt(np.mean(upper**2))),
             "rms_theta_l_counts": float(np.sqrt(np.mean(lower**2))),
-            "optimizer": message, "iterations": n_iter,
+            "optimizer": message, "iterations": n_iter, "converged": converged,
+            "stopping": stop.kind, "gauss_newton_step_standard_errors": gn_step_se,
             "equation_error_rms_upper": ee.rms_upper, "equation_error_rms_lower": ee.rms_lower,
             "equation_error_windows": ee.n_windows_upper + ee.n_windows_lower,
         })

@@ -100,7 +100,8 @@ def flagged_result(names: Sequence[str], values, ses, corrs, stats,
                    undetermined=()) -> IdentificationResult:
     """The :class:`IdentificationResult` of a group, with its warnings: parameters poorly
     determined (relative standard error above ``settings.poorly_determined``), a misfit of the
-    measured motion (:data:`MISFIT_COUNTS`), strongly correlated pairs (above 0.95)."""
+    measured motion (:data:`MISFIT_COUNTS`), strongly correlated pairs (above 0.95), a stage 2
+    that stopped before converging."""
     warnings = []
     for c in range(len(names)):
         w = []
@@ -109,6 +110,9 @@ def flagged_result(names: Sequence[str], values, ses, corrs, stats,
             if values[c][n] != 0 and s / abs(values[c][n]) > settings.poorly_determined:
                 w.append(f"{n} is poorly determined by the data: relative standard error "
                          f"{s / abs(values[c][n]):.0%}")
+        if stats[c].get("converged") is False:
+            w.append(f"the output-error fit stopped before converging ({stats[c]['stopping']}): "
+                     f"{stats[c]['optimizer']}; the estimates are where it stopped")
         for disc in ("u", "l"):
             rms = stats[c].get(f"rms_theta_{disc}_counts", 0.0)
             if rms > MISFIT_COUNTS:

@@ -13,6 +13,9 @@ import numpy as np
 UPPER_NAMES = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u")
 LOWER_NAMES = ("J_A", "T_sl", "T_cl", "omega_sl", "delta_sl", "b_l")
 FIT_NAMES = UPPER_NAMES + LOWER_NAMES
+#: The Stribeck shape: held together, since one of the pair alone is not determined where
+#: the drop it shapes is not.
+STRIBECK_SHAPE = ("omega_sl", "delta_sl")
 #: Parameters shared by all conditions by default (upper disc, string, inertias).
 DEFAULT_SHARED = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u", "J_A")
 #: Lower and upper bounds of the fitted parameters (physical: no negative friction, inertia or
@@ -49,6 +52,12 @@ class IdentificationSettings:
     replicates; ``bootstrap_block_s`` [s]: length of the stage-1 bootstrap blocks (about a
     cycle: residuals within a block are correlated, across blocks nearly not);
     ``output_error``: run stage 2; ``rtol``: simulator tolerance in stage 2;
+    ``max_iterations``, ``step_tolerance``, ``min_decrease``, ``stall_iterations``: when stage
+    2's Levenberg-Marquardt iteration stops (:mod:`stickslip.identify.output_error`,
+    "Stopping"): converged once the full Gauss-Newton step is below ``step_tolerance``
+    standard errors; given up once ``stall_iterations`` accepted steps in a row each decrease
+    chi^2 (the cost over the residual variance, times two) by less than ``2 min_decrease``;
+    or after ``max_iterations``;
     ``poorly_determined``: relative standard error above which a parameter is flagged;
     ``seed``: of the bootstrap; ``defaults``: values at which to hold parameters the data do not
     determine, overriding :data:`stickslip.identify.identifiability.DEFAULTS` (e.g. a known
@@ -68,6 +77,10 @@ class IdentificationSettings:
     bootstrap_block_s: float = 5.0
     output_error: bool = True
     rtol: float = 1e-8
+    max_iterations: int = 40
+    step_tolerance: float = 0.05
+    min_decrease: float = 0.5
+    stall_iterations: int = 3
     poorly_determined: float = 0.1
     seed: int = 0
     defaults: Mapping[str, float] = field(default_factory=dict)
