@@ -98,9 +98,26 @@ def test_recovery_on_a_small_dataset(nominal_condition):
         assert entry["ci95"][0] < entry["value"] < entry["ci95"][1]
     assert doc["parameters"]["k_m"]["status"] == "known"
     assert doc["statistics"]["rms_theta_l_counts"] < 1.0  # down to the encoder's resolution
+    # Stage 2 converged by its stated tests: the remaining Gauss-Newton step is a fraction of a
+    # standard error (data without a hidden effect: the model is right).
+    stats = doc["statistics"]
+    assert stats["converged"] and stats["stopping"] in ("converged", "resolution"), stats
+    assert stats["gauss_newton_step_standard_errors"] < IdentificationSettings(
+        ).resolution_tolerance
+    assert not any("stopped before converging" in w for w in doc["warnings"])
     # params.json reads back as a parameter set (what later stages do).
     back = Parameters.from_dict(json.loads(json.dumps(doc)), name="nominal")
     assert back.T_sl == pytest.approx(result.values[0]["T_sl"])
+
+
+def test_a_fit_stopped_early_says_so_and_threads_change_nothing(nominal_condition):
+    settings = IdentificationSettings(bootstrap=0, max_iterations=2)
+    one, two = (identify([nominal_condition], settings, threads=n) for n in (1, 2))
+    assert one.values == two.values
+    doc = one.to_dict(0)
+    assert not doc["statistics"]["converged"]
+    assert doc["statistics"]["stopping"] == "max_iterations"
+    assert any("stopped before converging (max_iterations)" in w for w in doc["warnings"])
 
 
 def test_joint_identification_shares_the_upper_disc():

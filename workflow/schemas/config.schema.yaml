@@ -155,6 +155,8 @@ properties:
                        description: "most Levenberg-Marquardt iterations of the output-error stage"}
       step_tolerance: {type: number, exclusiveMinimum: 0, default: 0.05,
                        description: "converged once the Gauss-Newton step is below this many standard errors"}
+      resolution_tolerance: {type: number, exclusiveMinimum: 0, default: 0.5,
+                             description: "also converged where no step lowers the cost and the Gauss-Newton step is below this many standard errors"}
       min_decrease: {type: number, minimum: 0, default: 0.5,
                      description: "a step lowering chi^2 by less than twice this is not significant"}
       stall_iterations: {type: integer, minimum: 1, default: 3,

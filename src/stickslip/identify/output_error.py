@@ -14,11 +14,15 @@ residual variance. The fit has *converged* when that step is below
 ``settings.step_tolerance`` (0.05: no further iteration can move any parameter by more than
 5 % of its standard error, nor shift its 95 % interval by more than 3 % of its half-width); a
 gradient and a step test in one, in the units the results are read in. (The step's length
-bounds every single parameter's move in its own standard errors.) It *stops without converging*, and says so in ``params.json`` (``statistics``:
+bounds every single parameter's move in its own standard errors.) The simulated cost has a resolution
+(the integrator's tolerance): where no damped step lowers it any more and the Gauss-Newton
+step left is below ``settings.resolution_tolerance`` (0.5) standard errors, the fit has also
+converged (``stopping: resolution``), to within that figure, which ``params.json`` gives. It *stops without converging*, and says so in ``params.json`` (``statistics``:
 ``converged``, ``stopping``, ``optimizer``) and in a warning, when ``settings.stall_iterations``
 accepted steps in a row each lower chi^2 by less than ``2 settings.min_decrease`` (a change no
-test could notice: the misspecified model creeps along a valley), when no damped step lowers
-the cost, or after ``settings.max_iterations``. The scale ``s^2`` makes both tests independent
+test could notice) although the Gauss-Newton model promised at least that much (the
+misspecified model creeps along a valley), when no damped step lowers the cost, or after
+``settings.max_iterations``. The scale ``s^2`` makes both tests independent
 of how well the model fits: a model that lacks part of the physics has a large ``s^2``, and
 its valley is judged in its own units.
 """
@@ -50,8 +54,9 @@ FloatArray = npt.NDArray[np.float64]
 
 @dataclass(frozen=True, slots=True)
 class Stop:
-    """Why the Levenberg-Marquardt iteration stopped: ``kind`` is ``converged``,
-    ``no_significant_decrease``, ``no_decrease`` or ``max_iterations``."""
+    """Why the Levenberg-Marquardt iteration stopped: ``kind`` is ``converged`` or
+    ``resolution`` (converged), ``no_significant_decrease``, ``no_decrease`` or
+    ``max_iterations`` (not converged)."""
 
     kind: str
     reason: str
@@ -347,9 +352,19 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
                  "Gauss-Newton step %.3g standard errors", n_iter, cost(r), c0, lam,
                  gn_step_se)
         if not improved:
-            stop = Stop("no_decrease", "no step along the gradient decreases the cost")
+            if gn_step_se < settings.resolution_tolerance:
+                stop = Stop("resolution", (
+                    f"no step lowers the simulated cost any more; the Gauss-Newton step left, "
+                    f"{gn_step_se:.2g} standard errors, promises a chi^2 decrease of "
+                    f"{gn_step_se**2:.2g}, below what the simulator's tolerance resolves"))
+            else:
+                stop = Stop("no_decrease", "no step along the gradient decreases the cost, "
+                            f"while the Gauss-Newton step is {gn_step_se:.2g} standard errors")
             break
-        small = small + 1 if decrease < settings.min_decrease else 0
+        # Insignificant: chi^2 fell by less than 2 min_decrease where the Gauss-Newton model
+        # promised at least that much (gn_step_se^2 is the decrease of chi^2 it predicts).
+        promised = gn_step_se**2 >= 2.0 * settings.min_decrease
+        small = small + 1 if promised and decrease < settings.min_decrease else 0
         if small >= settings.stall_iterations:
             stop = Stop("no_significant_decrease", (
                 f"{small} steps in a row decreased chi^2 by less than "
@@ -357,7 +372,7 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
                 f"{gn_step_se:.2g} standard errors: the model follows a valley it cannot "
                 "leave, as a model that lacks part of the physics does"))
             break
-    converged = stop.kind == "converged"
+    converged = stop.kind in ("converged", "resolution")
     message = ("converged: " if converged else "not converged: ") + stop.reason
 
     log.info("output error: %s after %d iterations; standard errors (Jacobian, %d bootstrap "
