@@ -159,6 +159,8 @@ properties:
                              description: "also converged where no step lowers the cost and the Gauss-Newton step is below this many standard errors"}
       min_decrease: {type: number, minimum: 0, default: 0.5,
                      description: "a step lowering chi^2 by less than twice this is not significant"}
+      min_relative_decrease: {type: number, minimum: 0, default: 1.0e-4,
+                              description: "a step lowering the cost by less than this fraction of itself is not significant"}
       stall_iterations: {type: integer, minimum: 1, default: 3,
                          description: "stop after this many insignificant steps in a row (not converged)"}
       poorly_determined: {type: number, exclusiveMinimum: 0, default: 0.1,
@@ -221,7 +223,7 @@ properties:
       Results do not depend on it.
     type: integer
     minimum: 1
-    default: 2
+    default: 1
 
   amplifier:
     description: >-

@@ -7,24 +7,23 @@ the simulated minus the measured angles of both discs in encoder counts, minimis
 Levenberg-Marquardt over the model parameters and each segment's initial-state corrections
 (:func:`fit_output_error`), started from stage 1's estimates.
 
-**Stopping.** Each iteration first computes the full Gauss-Newton step of the model
-parameters (the segments' corrections eliminated, the bounds applied) and its length in
-standard errors, ``sqrt(dg' S dg / s^2)`` with ``S`` the reduced normal matrix and ``s^2`` the
-residual variance. The fit has *converged* when that step is below
-``settings.step_tolerance`` (0.05: no further iteration can move any parameter by more than
-5 % of its standard error, nor shift its 95 % interval by more than 3 % of its half-width); a
-gradient and a step test in one, in the units the results are read in. (The step's length
-bounds every single parameter's move in its own standard errors.) The simulated cost has a resolution
-(the integrator's tolerance): where no damped step lowers it any more and the Gauss-Newton
-step left is below ``settings.resolution_tolerance`` (0.5) standard errors, the fit has also
-converged (``stopping: resolution``), to within that figure, which ``params.json`` gives. It *stops without converging*, and says so in ``params.json`` (``statistics``:
-``converged``, ``stopping``, ``optimizer``) and in a warning, when ``settings.stall_iterations``
-accepted steps in a row each lower chi^2 by less than ``2 settings.min_decrease`` (a change no
-test could notice) although the Gauss-Newton model promised at least that much (the
-misspecified model creeps along a valley), when no damped step lowers the cost, or after
-``settings.max_iterations``. The scale ``s^2`` makes both tests independent
-of how well the model fits: a model that lacks part of the physics has a large ``s^2``, and
-its valley is judged in its own units.
+**Stopping.** Each iteration first computes the full Gauss-Newton step of the model parameters
+(the segments' corrections eliminated, the bounds applied) and its length in standard errors,
+``sqrt(dg' S dg / s^2)`` with ``S`` the reduced normal matrix and ``s^2`` the residual
+variance; that length bounds every single parameter's move in its own standard errors. The fit
+has *converged* when the step is below ``settings.step_tolerance`` (0.05: no further iteration
+can move any parameter by more than 5 % of its standard error); a gradient and a step test in
+one, in the units the results are read in. The simulated cost has a resolution (the
+integrator's tolerance): where no damped step lowers it any more and the step left is below
+``settings.resolution_tolerance`` (0.5) standard errors, the fit has also converged
+(``stopping: resolution``), to within that figure, which ``params.json`` gives. It *stops
+without converging*, and says so in ``params.json`` (``statistics``: ``converged``,
+``stopping``, ``optimizer``) and in a warning, when ``settings.stall_iterations`` accepted
+steps in a row each lower chi^2 by less than ``2 settings.min_decrease`` (a change no test
+could notice) or the cost by less than ``settings.min_relative_decrease`` (1e-4) of itself
+(where model error, not noise, makes the cost, chi^2 overstates what a step gains), although
+the Gauss-Newton model promised more: a model that lacks part of the physics creeps along a
+valley. Also when no damped step lowers the cost, or after ``settings.max_iterations``.
 """
 
 from __future__ import annotations
@@ -344,6 +343,7 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
             if c_new < cost(r):
                 improved = True
                 decrease = (cost(r) - c_new) / s2  # half the decrease of chi^2
+                relative = (cost(r) - c_new) / cost(r)
                 g, d, r = g_new, d_new, r_new
                 lam = max(lam / 3.0, 1e-9)
                 break
@@ -361,16 +361,21 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
                 stop = Stop("no_decrease", "no step along the gradient decreases the cost, "
                             f"while the Gauss-Newton step is {gn_step_se:.2g} standard errors")
             break
-        # Insignificant: chi^2 fell by less than 2 min_decrease where the Gauss-Newton model
-        # promised at least that much (gn_step_se^2 is the decrease of chi^2 it predicts).
+        # Insignificant: chi^2 fell by less than 2 min_decrease, or the cost by less than
+        # min_relative_decrease of itself (where model error, not noise, makes the cost, chi^2
+        # overstates what a step gains), where the Gauss-Newton model promised more
+        # (gn_step_se^2 is the decrease of chi^2 it predicts).
         promised = gn_step_se**2 >= 2.0 * settings.min_decrease
-        small = small + 1 if promised and decrease < settings.min_decrease else 0
+        slight = (decrease < settings.min_decrease
+                  or relative < settings.min_relative_decrease)
+        small = small + 1 if promised and slight else 0
         if small >= settings.stall_iterations:
             stop = Stop("no_significant_decrease", (
-                f"{small} steps in a row decreased chi^2 by less than "
-                f"{2 * settings.min_decrease:g} while the Gauss-Newton step stayed at "
-                f"{gn_step_se:.2g} standard errors: the model follows a valley it cannot "
-                "leave, as a model that lacks part of the physics does"))
+                f"{small} steps in a row lowered chi^2 by less than "
+                f"{2 * settings.min_decrease:g} or the cost by less than "
+                f"{settings.min_relative_decrease:g} of itself, while the Gauss-Newton step "
+                f"stayed at {gn_step_se:.2g} standard errors: the model follows a valley it "
+                "cannot leave, as a model that lacks part of the physics does"))
             break
     converged = stop.kind in ("converged", "resolution")
     message = ("converged: " if converged else "not converged: ") + stop.reason

@@ -53,12 +53,14 @@ class IdentificationSettings:
     cycle: residuals within a block are correlated, across blocks nearly not);
     ``output_error``: run stage 2; ``rtol``: simulator tolerance in stage 2;
     ``max_iterations``, ``step_tolerance``, ``resolution_tolerance``, ``min_decrease``,
-    ``stall_iterations``: when stage 2's Levenberg-Marquardt iteration stops
-    (:mod:`stickslip.identify.output_error`, "Stopping"): converged once the full Gauss-Newton
-    step is below ``step_tolerance`` standard errors, or below ``resolution_tolerance`` where
-    no damped step lowers the simulated cost any more; given up once ``stall_iterations`` accepted steps in a row each decrease
-    chi^2 (the cost over the residual variance, times two) by less than ``2 min_decrease``
-    where the Gauss-Newton step promised more; or after ``max_iterations``;
+    ``min_relative_decrease``, ``stall_iterations``: when stage 2's Levenberg-Marquardt
+    iteration stops (:mod:`stickslip.identify.output_error`, "Stopping"): converged once the
+    full Gauss-Newton step is below ``step_tolerance`` standard errors, or below
+    ``resolution_tolerance`` where no damped step lowers the simulated cost any more; given up
+    once ``stall_iterations`` accepted steps in a row each decrease chi^2 (twice the cost over
+    the residual variance) by less than ``2 min_decrease``, or the cost by less than
+    ``min_relative_decrease`` of itself, where the Gauss-Newton step promised more; or after
+    ``max_iterations``;
     ``poorly_determined``: relative standard error above which a parameter is flagged;
     ``seed``: of the bootstrap; ``defaults``: values at which to hold parameters the data do not
     determine, overriding :data:`stickslip.identify.identifiability.DEFAULTS` (e.g. a known
@@ -82,6 +84,7 @@ class IdentificationSettings:
     step_tolerance: float = 0.05
     resolution_tolerance: float = 0.5
     min_decrease: float = 0.5
+    min_relative_decrease: float = 1e-4
     stall_iterations: int = 3
     poorly_determined: float = 0.1
     seed: int = 0
