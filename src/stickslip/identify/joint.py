@@ -156,4 +156,3 @@ def _hold_along(d: Direction, held: list[dict[str, Undetermined]], names: Sequen
                                       f"{why}; held with {name}: the Stribeck shape is held "
                                       "whole")
     return count
-
