@@ -139,7 +139,10 @@ def test_nominal_diagram_has_the_structure_of_fig_9(nominal, thresholds):
     p1, p2, p3 = (_periodic(t, b) for b in ("p1", "p2", "p3"))
     assert not p1.stable.any() and p2.stable.all() and not p3.stable.any()
     assert (p1.stick_fraction == 0).all() and (p3.stick_fraction == 0).all()
-    assert (p2.stick_fraction.iloc[1:-1] > 0).all() and (p2.omega_min == 0).all()
+    assert (p2.stick_fraction.iloc[1:-1] > 0).all() and (p2.omega_min.iloc[1:-1] == 0).all()
+    # The grazing orbits at the ends touch omega_l = 0 tangentially and are found by root
+    # finding: 0 to rounding (2.8e-24 rad/s at E with numpy 2.4.6, scipy 1.17.1, numba 0.68.1).
+    assert np.abs(p2.omega_min.iloc[[0, -1]]).max() < 1e-12
     # p1 joins B to D, p2 D to E, p3 E to C; the grazing orbits are the folds.
     assert p1.u_c.iloc[0] == pytest.approx(pts["B"]["u_c"], abs=1e-6)
     assert p1.u_c.iloc[-1] == p2.u_c.iloc[0] == pts["D"]["u_c"]
