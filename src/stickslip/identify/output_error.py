@@ -318,6 +318,7 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
     small = 0  # consecutive accepted steps without a significant decrease
     for n_iter in range(1, settings.max_iterations + 1):
         A, B = jacobians(g, d, r)
+        at_optimum = True  # A, B are the Jacobians at (g, d) until a step is taken
         H_gg = sum(Ai.T @ Ai for Ai in A)
         b_g = sum(Ai.T @ ri for Ai, ri in zip(A, r, strict=True))
 
@@ -345,6 +346,7 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
                 decrease = (cost(r) - c_new) / s2  # half the decrease of chi^2
                 relative = (cost(r) - c_new) / cost(r)
                 g, d, r = g_new, d_new, r_new
+                at_optimum = False
                 lam = max(lam / 3.0, 1e-9)
                 break
             lam *= 4.0
@@ -385,7 +387,8 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
     # Standard errors: each segment's initial-state corrections are eliminated (Schur
     # complement), leaving its contribution S_i, g_i to the normal equations of the model
     # parameters.
-    A, B = jacobians(g, d, r)
+    if n_iter == 0 or not at_optimum:  # else the last iteration's are at the optimum already
+        A, B = jacobians(g, d, r)
     s2 = 2.0 * cost(r) / dof
     S_i, g_i = [], []
     for Ai, Bi, ri in zip(A, B, r, strict=True):
