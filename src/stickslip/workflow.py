@@ -28,11 +28,13 @@ import shutil
 import traceback
 from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .logs import LoaderSettings, LogFormatError, load_condition
 from .model import PARAMETER_SETS as BUILTIN_PARAMETER_SETS
 from .results import FAILED, SKIPPED, failure_of, status_document
+
+if TYPE_CHECKING:
+    from .logs import LoaderSettings
 
 log = logging.getLogger(__name__)
 
@@ -68,6 +70,10 @@ def ingest_condition(folder: str | Path, settings: LoaderSettings | Mapping[str,
     runs for it; with ``on_invalid="fail"`` the :class:`~stickslip.logs.LogFormatError` is
     raised and the workflow stops.
     """
+    # Imported here: the loader pulls in scipy.signal and scipy.stats (about 1.5 s), which every
+    # other job importing this module for its logging and statuses does not need.
+    from .logs import LogFormatError, load_condition
+
     folder = Path(folder)
     record: dict[str, Any] = {"condition": folder.name, "folder": str(folder),
                               "checksum": folder_checksum(folder)}
