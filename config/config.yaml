@@ -17,8 +17,8 @@ parameter_sets:
 data:
   raw: data/raw          # directory of the raw measurement logs, one sub-directory per condition
 
-# Threads of the heavy jobs (identify_models); Snakemake caps a job's threads at --cores. The
-# results do not depend on it. 1: two threads measured slower (config/README.md).
+# Threads of the heavy jobs (identify_models); Snakemake caps a job's threads at --cores. 1: two
+# threads measured slower, and the BLAS threads they imply change rounding (config/README.md).
 threads: 1
 
 # Motor amplifier: range of the input voltage u [V] (used by the log loader).

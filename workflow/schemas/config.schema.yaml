@@ -220,7 +220,8 @@ properties:
   threads:
     description: >-
       threads of the heavy jobs (identify_models); Snakemake caps a job's threads at --cores.
-      Results do not depend on it.
+      The thread pool does not change results, but Snakemake sets the BLAS threads to it too,
+      and a misspecified model's output-error path depends on BLAS rounding.
     type: integer
     minimum: 1
     default: 1
