@@ -427,3 +427,20 @@ def test_stribeck_curve_with_negative_damping_from_zero_fig_8a():
     stick = d.table[d.table.orbit == ORBIT_STICK_SLIP]
     assert stick.stable.all() and stick.u_c.min() < pts["A"]["u_c"] + 1e-3
     assert stick.period.max() > 100.0
+
+
+def test_a_slip_branch_creeping_to_a_homoclinic_end_ends_within_a_bounded_cost():
+    # An identified model of the shipped data (cold oil): the slip branch from C turns at
+    # 2.70 V and comes back down to 0.16372 V, where its period grows without bound while u_c
+    # stops moving (a homoclinic end). It crept on for 800 orbits (17 627 map evaluations, 25 s)
+    # before the stall test, which watches the arclength step, ended it.
+    p = NOMINAL.replace(J_u=0.490872, T_su=0.374014, dT_su=-0.006041, b_u=2.423972,
+                        db_u=-0.008308, k_theta=0.081317, J_A=0.043831, T_sl=0.338155,
+                        T_cl=0.066464, omega_sl=0.822831, delta_sl=1.272091, b_l=0.016422,
+                        name="cold oil")
+    d = bifurcation_diagram(p)
+    creeping = [b for b in d.points["branches"].values() if b["end"] == "period diverges"]
+    assert len(creeping) == 1 and creeping[0]["orbit"] == ORBIT_SLIP
+    assert creeping[0]["u_c_range"][0] == pytest.approx(0.16372, abs=1e-5)
+    assert creeping[0]["points"] < 600
+    assert d.points["statistics"]["map_evaluations"] < 10_000

@@ -17,8 +17,9 @@ its first orbits; each step is made of four named pieces:
 4. **branch end detection** (:func:`accept`): a slip branch whose ``m`` passes 0 ends at the
    grazing orbit (solved for exactly, :func:`grazing_between`); a stick-slip branch whose stick
    time tends to 0 ends there too (:func:`grazing_ahead`); a slip branch ends when it returns to
-   a Hopf point (:func:`at_hopf`) or its largest multiplier exceeds ``max_multiplier``, any
-   branch when it leaves ``[u_min, u_max]`` or stalls.
+   a Hopf point (:func:`at_hopf`) or its largest multiplier exceeds ``max_multiplier``, or
+   where it creeps on without moving in the diagram (:func:`creeping`; ``period diverges`` at
+   a homoclinic end), any branch when it leaves ``[u_min, u_max]`` or stalls.
 
 Folds in ``u_c`` are passed without special treatment (they are located afterwards,
 :func:`stickslip.continuation.branches.turning_points`).
@@ -48,6 +49,9 @@ log = logging.getLogger(__name__)
 #: A branch whose accepted steps stay below STALL_FRACTION * ds_max for STALL_STEPS steps in a
 #: row has stalled: it is ended (a slip branch close to grazing jumps to the grazing orbit).
 STALL_FRACTION, STALL_STEPS = 1e-5, 25
+#: So has a slip branch whose last STALL_STEPS orbits moved less than CREEP_FRACTION of the
+#: diagram's resolution (``u_step``, ``omega_step``) in u_c and in both extrema of omega_l.
+CREEP_FRACTION = 0.1
 
 
 @dataclass(slots=True)
@@ -255,6 +259,19 @@ def at_hopf(seg: Segment, settings: ContinuationSettings) -> bool:
     return amp < amp_prev and amp < 1.5 * 2.0 * settings.hopf_amplitude * omega
 
 
+def creeping(seg: Segment, U: int, settings: ContinuationSettings) -> bool:
+    """Whether the last :data:`STALL_STEPS` orbits of a slip branch moved less than
+    :data:`CREEP_FRACTION` of the diagram's resolution: it creeps towards an end it does not
+    reach in a bounded number of orbits, such as a homoclinic orbit (the period grows without
+    bound while u_c converges; its arclength steps, in the period's unknowns too, stay long)."""
+    if seg.kind != ORBIT_SLIP or len(seg.points) <= STALL_STEPS:
+        return False
+    p, q = seg.points[-1], seg.points[-1 - STALL_STEPS]
+    return (abs(p.y[U] - q.y[U]) < CREEP_FRACTION * settings.u_step
+            and np.all(np.abs(np.subtract(p.ret.omega_l, q.ret.omega_l))
+                       < CREEP_FRACTION * settings.omega_step))
+
+
 def _grazing(point: BranchPoint | None) -> BranchPoint | None:
     if point is not None:
         point.grazing = True
@@ -334,7 +351,8 @@ def accept(shooting: Shooting, system: FixedPointSystem, seg: Segment, previous:
            nxt: BranchPoint, stalled: bool) -> str:
     """Append the converged orbit ``nxt`` to ``seg`` -- or the grazing orbit on the way to it
     -- and say why the branch ends there (``""``: it goes on). ``stalled``: the steps have been
-    tiny for :data:`STALL_STEPS` steps in a row."""
+    tiny for :data:`STALL_STEPS` steps in a row; a slip branch also stalls where it creeps
+    (:func:`creeping`), and ends as ``period diverges`` where its period grows meanwhile."""
     s = shooting.settings
     U = system.U
     slip = system.kind == ORBIT_SLIP
@@ -362,7 +380,7 @@ def accept(shooting: Shooting, system: FixedPointSystem, seg: Segment, previous:
         if g is not None:
             seg.points.append(as_stick_slip_end(seg.points[-1], g))
             return "grazing"
-    if stalled:
+    if stalled or creeping(seg, U, s):
         # A branch that creeps on with tiny steps (a nearly singular map: a friction law with
         # infinite slope at omega = 0 near grazing, or a very sharp Stribeck drop).
         amplitude = nxt.ret.omega_l[1] - nxt.ret.omega_l[0]
@@ -371,6 +389,10 @@ def accept(shooting: Shooting, system: FixedPointSystem, seg: Segment, previous:
             if g is not None and (g.y - nxt.y) @ nxt.tangent > 0:
                 seg.points.append(g)
                 return "grazing"
+        if slip and nxt.ret.period > seg.points[-1 - STALL_STEPS].ret.period:
+            log.info("  slip branch creeps at u_c = %.6f V, its period growing (%.4g s): a "
+                     "homoclinic end", nxt.y[U], nxt.ret.period)
+            return "period diverges"
         log.info("  %s branch stalls at u_c = %.6f V", word, nxt.y[U])
         return "stalled"
     return ""
