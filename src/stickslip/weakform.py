@@ -19,12 +19,12 @@ clear of their ends, and never hold a velocity reversal (:func:`window_spans`);
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
+from numpy.lib.stride_tricks import sliding_window_view
 
 from .signals import intervals, sample_interval, window_samples
 
@@ -87,19 +87,26 @@ def window_length(r: SlipRecord, window_s: float) -> int:
 
 
 def window_spans(r: SlipRecord, disc: str, m: int, stride: int | None = None
-                 ) -> Iterator[tuple[int, int, float]]:
-    """``(phase, a, direction)`` of every weak-form window ``[a, a + m)`` of a run: inside the
-    slip phases of ``disc`` (numbered ``phase`` from 0), clear of their ends, without a
-    velocity reversal; ``stride`` samples apart (default ``m // 2``)."""
+                 ) -> tuple[IntArray, IntArray, FloatArray]:
+    """``(phase, start, direction)`` of every weak-form window ``[start, start + m)`` of a run:
+    inside the slip phases of ``disc`` (numbered ``phase`` from 0), clear of their ends,
+    without a velocity reversal; ``stride`` samples apart (default ``m // 2``)."""
     _, omega, rest = _disc(r, disc)
+    phases, starts = [], []
     for phase, (i0, i1) in enumerate(intervals(~rest)):
         # Keep clear of the stick boundaries, where the velocity estimate is poorest.
-        for a in range(i0 + 2, i1 - 2 - m + 1, stride or m // 2):
-            om = omega[a:a + m]
-            direction = np.sign(np.sum(om))
-            if direction == 0 or np.any(np.sign(om) == -direction) and np.abs(om).min() > 0:
-                continue  # a reversal inside the window: skip
-            yield phase, a, float(direction)
+        a = np.arange(i0 + 2, i1 - 2 - m + 1, stride or m // 2, dtype=np.int64)
+        phases.append(np.full(a.size, phase, dtype=np.int64))
+        starts.append(a)
+    if not starts or omega.size < m:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    phase, start = np.concatenate(phases), np.concatenate(starts)
+    om = sliding_window_view(omega, m)[start]
+    direction = np.sign(om.sum(axis=1))
+    reversal = (np.any(np.sign(om) == -direction[:, None], axis=1)
+                & (np.abs(om).min(axis=1, initial=np.inf) > 0))
+    keep = (direction != 0) & ~reversal
+    return phase[keep], start[keep], direction[keep].astype(float)
 
 
 def zoh_weights(phi: FloatArray, dt: float) -> FloatArray:
@@ -168,23 +175,19 @@ def run_windows(r: SlipRecord, disc: str, m: int, stride: int | None = None) -> 
     w_u = zoh_weights(phi, dt)
     dphi = np.append(np.diff(phi), 0.0)
     alpha = r.alpha
-    cols: dict[str, list] = {k: [] for k in ("start", "phase", "direction", "t_mid", "I0", "I1",
-                                             "I2", "Ialpha", "Ialpha1", "Iu", "Iu1")}
-    for phase, a, direction in window_spans(r, disc, m, stride):
-        sl = slice(a, a + m)
-        mid = a + m // 2
-        th = theta[sl] - theta[mid]
-        cols["start"].append(a)
-        cols["phase"].append(phase)
-        cols["direction"].append(direction)
-        cols["t_mid"].append(r.t[mid])
-        cols["I0"].append(np.sum(w * phi))
-        cols["I2"].append(np.sum(w * th * d2))
-        cols["I1"].append(np.sum(w * th * d1))
-        cols["Ialpha"].append(np.sum(w * alpha[sl] * phi))
-        cols["Ialpha1"].append(np.sum(w * (alpha[sl] - alpha[mid]) * d1))
-        cols["Iu"].append(np.sum(w_u * r.u[sl]))
-        cols["Iu1"].append(np.sum(dphi * r.u[sl]))
-    arrays = {k: np.asarray(v, dtype=np.int64 if k in ("start", "phase") else float)
-              for k, v in cols.items()}
+    phase, start, direction = window_spans(r, disc, m, stride)
+    mid = start + m // 2
+    # Every window's samples at once (views, rows in the order of the windows); the products
+    # and sums are those of one window at a time, element by element.
+    th = sliding_window_view(theta, m)[start] - theta[mid][:, None]
+    al = sliding_window_view(alpha, m)[start]
+    u = sliding_window_view(r.u, m)[start]
+    arrays = {
+        "start": start, "phase": phase, "direction": direction, "t_mid": r.t[mid],
+        "I0": np.full(start.size, np.sum(w * phi)),
+        "I2": (w * th * d2).sum(axis=1), "I1": (w * th * d1).sum(axis=1),
+        "Ialpha": (w * al * phi).sum(axis=1),
+        "Ialpha1": (w * (al - alpha[mid][:, None]) * d1).sum(axis=1),
+        "Iu": (w_u * u).sum(axis=1), "Iu1": (dphi * u).sum(axis=1),
+    }
     return RunWindows(m=m, weights=w * phi, **arrays)

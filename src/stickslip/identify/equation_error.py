@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
+from numpy.lib.stride_tricks import sliding_window_view
 from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
@@ -70,10 +71,14 @@ class _Windows:
     run: list[str]
 
     @classmethod
-    def from_columns(cls, cols: dict[str, list]) -> _Windows:
+    def from_columns(cls, cols: dict[str, list], lengths: Sequence[int] | None = None
+                     ) -> _Windows:
+        """From lists per window; ``omega`` and ``weights`` may come in longer pieces, with
+        ``lengths`` the samples of each window."""
         arr = {k: np.asarray(v, dtype=np.int64 if k in ("condition", "segment") else float)
                for k, v in cols.items() if k not in ("omega", "weights", "run")}
-        lengths = [len(o) for o in cols["omega"]]
+        if lengths is None:
+            lengths = [len(o) for o in cols["omega"]]
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
         flat = (np.concatenate(cols["omega"]) if lengths else np.zeros(0),
                 np.concatenate(cols["weights"]) if lengths else np.zeros(0))
@@ -95,6 +100,7 @@ def _windows(runs: Sequence[Prepared], disc: str, cond_index: Mapping[str, int],
     """The weak-form rows of one disc over ``runs``: the windows of each slip phase form one
     bootstrap cluster (``segment``, numbered on from ``segment_offset``)."""
     cols: dict[str, list] = {k: [] for k in _WINDOW_COLUMNS}
+    lengths: list[int] = []
     seg = segment_offset
     for r in runs:
         m = window_length(r, settings.window_s)
@@ -107,10 +113,12 @@ def _windows(runs: Sequence[Prepared], disc: str, cond_index: Mapping[str, int],
         cols["segment"] += list(segment)
         for name in ("direction", "I0", "I2", "I1", "Ialpha", "Iu", "t_mid"):
             cols[name] += list(getattr(win, name))
-        cols["omega"] += [omega[a:a + m].copy() for a in win.start]
-        cols["weights"] += [win.weights] * n
+        cols["omega"].append(sliding_window_view(omega, m)[win.start].ravel() if n
+                             else np.zeros(0))
+        cols["weights"].append(np.tile(win.weights, n))
+        lengths += [m] * n
         cols["run"] += [r.run] * n
-    return _Windows.from_columns(cols)
+    return _Windows.from_columns(cols, lengths)
 
 
 def derivative_rows(runs: Sequence[Prepared], disc: str, cond_index: Mapping[str, int],
@@ -347,10 +355,9 @@ def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
     if upper_only:
         rng = np.random.default_rng(settings.seed)
         A_up, y_up = A[:n_up][:, upper_cols], y[:n_up]
-        groups_up = _blocks(up, settings.bootstrap_block_s)
-        reps = [np.linalg.lstsq(A_up[iu], y_up[iu], rcond=None)[0] for iu in (
-            _resample(groups_up, up, rng)
-            for _ in range(settings.bootstrap if bootstrap is None else bootstrap))]
+        boot_up = _BlockBootstrap(_blocks(up, settings.bootstrap_block_s), up, A_up, y_up)
+        reps = [boot_up.replicate(rng)
+                for _ in range(settings.bootstrap if bootstrap is None else bootstrap)]
         values, ses = [], []
         for c in range(nc):
             v = {n: math.nan for n in FIT_NAMES}
@@ -440,16 +447,16 @@ def fit_equation_error(prepared: Sequence[Prepared], conditions: Sequence[str],
     # (The nonlinear parameters are held at their estimate: their spread is left to stage 2.)
     rng = np.random.default_rng(settings.seed)
     A_up, y_up = A[:n_up][:, upper_cols], y[:n_up]
-    groups_up = _blocks(up, settings.bootstrap_block_s)
-    groups_lo = _blocks(lo, settings.bootstrap_block_s)
+    boot_up = _BlockBootstrap(_blocks(up, settings.bootstrap_block_s), up, A_up, y_up)
+    blocks_lo = _blocks(lo, settings.bootstrap_block_s)
 
     def replicates(z, x_lo_cols, A_lo, y_lo, n_rep):
+        boot_lo = _BlockBootstrap(blocks_lo, lo, A_lo, y_lo)
         reps = []
         for _ in range(n_rep):
-            iu, il = _resample(groups_up, up, rng), _resample(groups_lo, lo, rng)
             xb = np.zeros(lin.size)
-            xb[upper_cols] = np.linalg.lstsq(A_up[iu], y_up[iu], rcond=None)[0]
-            xb[x_lo_cols] = np.linalg.lstsq(A_lo[il], y_lo[il], rcond=None)[0]
+            xb[upper_cols] = boot_up.replicate(rng)
+            xb[x_lo_cols] = boot_lo.replicate(rng)
             reps.append(_unpack_linear(xb, z, lin, nl, [fixed(c) for c in range(nc)], nc))
         return reps
 
@@ -523,18 +530,36 @@ def _blocks(win: _Windows, block_s: float) -> list[npt.NDArray[np.int64]]:
     return np.split(order, cuts) if key.size else []
 
 
-def _resample(blocks: Sequence[npt.NDArray[np.int64]], win: _Windows,
-              rng: np.random.Generator) -> npt.NDArray[np.int64]:
-    """One bootstrap replicate's windows: blocks drawn with replacement within each stratum of
-    condition and slip direction (a replicate without the few windows of one direction would
-    not determine that direction's level, and its pseudo-inverse guess would inflate the
-    spread of every replicate's estimates)."""
-    strata: dict[tuple[int, float], list[int]] = {}
-    for k, b in enumerate(blocks):
-        strata.setdefault((int(win.condition[b[0]]), float(win.direction[b[0]])), []).append(k)
-    picks = [blocks[k] for members in strata.values()
-             for k in rng.choice(members, size=len(members))]
-    return np.concatenate(picks) if picks else np.zeros(0, np.int64)
+class _BlockBootstrap:
+    """Least-squares replicates of ``A x = y`` over resampled bootstrap blocks of windows.
+
+    Blocks are drawn with replacement within each stratum of condition and slip direction (a
+    replicate without the few windows of one direction would not determine that direction's
+    level, and its pseudo-inverse guess would inflate the spread of every replicate's
+    estimates). Each block's normal equations are summed once, so a replicate costs a sum
+    over blocks and a small solve, not a least-squares solve over all its windows.
+    """
+
+    def __init__(self, blocks: Sequence[npt.NDArray[np.int64]], win: _Windows,
+                 A: FloatArray, y: FloatArray):
+        strata: dict[tuple[int, float], list[int]] = {}
+        for k, b in enumerate(blocks):
+            key = (int(win.condition[b[0]]), float(win.direction[b[0]]))
+            strata.setdefault(key, []).append(k)
+        self.strata = [np.array(m) for m in strata.values()]
+        self.gram = np.array([A[b].T @ A[b] for b in blocks]).reshape(-1, A.shape[1],
+                                                                      A.shape[1])
+        self.moment = np.array([A[b].T @ y[b] for b in blocks]).reshape(-1, A.shape[1])
+
+    def replicate(self, rng: np.random.Generator) -> FloatArray:
+        counts = np.zeros(len(self.gram))
+        for members in self.strata:
+            np.add.at(counts, rng.choice(members, size=len(members)), 1.0)
+        G = np.tensordot(counts, self.gram, axes=1)
+        h = counts @ self.moment
+        # Columns scaled to unit diagonal: the solve then sees the data's conditioning.
+        scale = np.sqrt(np.where(np.diag(G) > 0, np.diag(G), 1.0))
+        return np.linalg.lstsq(G / np.outer(scale, scale), h / scale, rcond=None)[0] / scale
 
 
 def _grid_start(residual, z0, nl: ParameterLayout, nc: int):

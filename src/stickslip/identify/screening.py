@@ -89,8 +89,8 @@ def screen_condition(condition: Condition, prepared: Sequence[Prepared],
                 f"{motion[disc]:.0f} encoder counts in any run ({MIN_MOTION_COUNTS} needed); "
                 "the logs hold noise, not rotation (disconnected encoder, motor off?)")
     if not problems:
-        windows["lower"] = sum(sum(1 for _ in window_spans(r, "lower", window_length(
-            r, settings.window_s))) for r in prepared)
+        windows["lower"] = sum(window_spans(r, "lower", window_length(r, settings.window_s)
+                                            )[1].size for r in prepared)
         if windows["lower"] < MIN_WINDOWS:
             problems.append(too_few("lower"))
     if problems:
