@@ -2,7 +2,8 @@
 
 For several friction sets and seeds, records a condition on the rig (default sensing: 2000
 counts/rev, 200 Hz, 5 mV amplifier noise) with the protocol below, identifies it, and prints per
-parameter the error against the truth and whether the 95 % interval covers it. Targets of issue
+parameter the error against the truth and whether the 95 % interval covers it, and per dataset
+why stage 2 stopped (in how many it converged). Targets of issue
 [identification]: every parameter within 2 % (omega_sl, delta_sl, T_cl within 5 %), intervals
 covering the truth in at least 90 % of cases.
 
@@ -33,7 +34,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     args = parser.parse_args()
-    rows = []
+    rows, stops = [], []
     for set_name, truth in FRICTION_SETS.items():
         for seed in range(1, args.seeds + 1):
             info = ConditionInfo(id=f"{set_name}_{seed}", normal_force_N=20.5,
@@ -45,6 +46,8 @@ def main() -> None:
             result = identify([Condition(info, tuple(r.run for r in runs))],
                               IdentificationSettings(bootstrap=400, seed=seed))
             elapsed = time.perf_counter() - start
+            stats = result.to_dict(0)["statistics"]
+            stops.append(stats["converged"])
             doc = result.to_dict(0)["parameters"]
             for name in FIT_NAMES:
                 true = getattr(truth, name)
@@ -53,7 +56,10 @@ def main() -> None:
                              "value": value, "rel_error": (value - true) / abs(true),
                              "abs_error": value - true, "se": se,
                              "covered": abs(value - true) <= 1.96 * se, "seconds": elapsed})
-            print(f"{set_name} seed {seed}: identified in {elapsed:.1f} s", flush=True)
+            print(f"{set_name} seed {seed}: identified in {elapsed:.1f} s, stage 2 "
+                  f"{stats['stopping']} after {stats['iterations']} iterations (Gauss-Newton "
+                  f"step {stats['gauss_newton_step_standard_errors']:.2g} standard errors)",
+                  flush=True)
     df = pd.DataFrame(rows)
     table = df.groupby("parameter", sort=False).agg(
         mean_abs_rel_error_pct=("rel_error", lambda e: 100 * np.mean(np.abs(e))),
@@ -68,7 +74,8 @@ def main() -> None:
     print(f"{len(FRICTION_SETS)} friction sets x {args.seeds} seeds; "
           f"mean identification time {df.seconds.mean():.1f} s")
     print(table.to_string(float_format=lambda x: f"{x:.3g}"))
-    print(f"\noverall coverage of the 95 % intervals: {100 * df.covered.mean():.1f} % "
+    print(f"\nstage 2 converged in {sum(stops)} of {len(stops)} datasets")
+    print(f"overall coverage of the 95 % intervals: {100 * df.covered.mean():.1f} % "
           f"({df.covered.sum()} of {len(df)})")
 
 

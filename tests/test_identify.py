@@ -7,7 +7,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from stickslip.identify import FIT_NAMES, IdentificationSettings, identify, prepare_run
+from stickslip.identify import (
+    FIT_NAMES,
+    IdentificationSettings,
+    identify,
+    make_segments,
+    prepare_run,
+)
 from stickslip.logs import Condition, ConditionInfo
 from stickslip.model import NOMINAL, Parameters
 from stickslip.rig import ConditionSpec, Effect, Protocol, Sensing, record_condition
@@ -72,6 +78,23 @@ def test_stick_phases_are_found_from_quantised_angles(nominal_condition):
     assert rest.any() and (~rest).any()
 
 
+def test_a_break_away_into_steady_slip_is_one_horizon_long_not_the_rest_of_the_run(
+        nominal_condition):
+    settings = IdentificationSettings()
+    prepared = [prepare_run("nominal", r, settings) for r in nominal_condition.runs]
+    segments = make_segments(prepared, {"nominal": 0}, settings)
+    by_run = {p.run: p for p in prepared}
+    into_slip = 0
+    for seg in segments:
+        rest = by_run[seg.run].rest_l
+        break_away = seg.i0 + int(np.argmin(rest[seg.i0:]))
+        if seg.lower_at_rest and not rest[break_away:].any():  # it never sticks again
+            into_slip += 1
+            assert seg.t_eval[-1] - seg.t_eval[0] <= (settings.pre_break_s + settings.horizon_s
+                                                      + 1e-9)
+    assert into_slip  # the runs at 4.3 V break away from rest into steady slip
+
+
 def test_weak_form_beats_differentiation(nominal_condition):
     # The choice of stage 1: the same data, equation error in weak form and with
     # Savitzky-Golay derivatives; the weak form must be the more accurate overall.
@@ -118,6 +141,17 @@ def test_a_fit_stopped_early_says_so_and_threads_change_nothing(nominal_conditio
     assert not doc["statistics"]["converged"]
     assert doc["statistics"]["stopping"] == "max_iterations"
     assert any("stopped before converging (max_iterations)" in w for w in doc["warnings"])
+
+
+def test_stage_2_converges_where_forward_differences_stall():
+    # benchmarks/bench_identify.py's protocol and its seed 3: with forward differences only
+    # (and damped steps only) the fit stalled at a Gauss-Newton step of 2 standard errors along
+    # which the cost rose; central differences make the step a prediction that holds.
+    protocol = Protocol(staircase_dwell_s=10.0, constant_u=(0.6, 1.5), constant_duration_s=30.0,
+                        steady_u_c=(0.3, 0.9, 1.5, 2.1, 2.7, 3.4, 4.3), steady_duration_s=40.0)
+    condition = _condition("table1_3", NOMINAL, seed=3, protocol=protocol)
+    stats = identify([condition], IdentificationSettings(bootstrap=0)).to_dict(0)["statistics"]
+    assert stats["converged"], stats["optimizer"]
 
 
 def test_joint_identification_shares_the_upper_disc():

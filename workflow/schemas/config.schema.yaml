@@ -155,14 +155,14 @@ properties:
                        description: "most Levenberg-Marquardt iterations of the output-error stage"}
       step_tolerance: {type: number, exclusiveMinimum: 0, default: 0.05,
                        description: "converged once the Gauss-Newton step is below this many standard errors"}
-      resolution_tolerance: {type: number, exclusiveMinimum: 0, default: 0.5,
-                             description: "also converged where no step lowers the cost and the Gauss-Newton step is below this many standard errors"}
+      resolution_tolerance: {type: number, exclusiveMinimum: 0, default: 1.0,
+                             description: "also converged where the Gauss-Newton step with central differences is below this many standard errors"}
       min_decrease: {type: number, minimum: 0, default: 0.5,
                      description: "a step lowering chi^2 by less than twice this is not significant"}
       min_relative_decrease: {type: number, minimum: 0, default: 1.0e-4,
                               description: "a step lowering the cost by less than this fraction of itself is not significant"}
       stall_iterations: {type: integer, minimum: 1, default: 3,
-                         description: "stop after this many insignificant steps in a row (not converged)"}
+                         description: "stop, not converged, after this many insignificant steps in a row that each gave less than half of their promise"}
       poorly_determined: {type: number, exclusiveMinimum: 0, default: 0.1,
                           description: "relative standard error above which a parameter is flagged"}
       seed: {type: integer, default: 0, description: "seed of the bootstrap"}

@@ -7,23 +7,34 @@ the simulated minus the measured angles of both discs in encoder counts, minimis
 Levenberg-Marquardt over the model parameters and each segment's initial-state corrections
 (:func:`fit_output_error`), started from stage 1's estimates.
 
-**Stopping.** Each iteration first computes the full Gauss-Newton step of the model parameters
-(the segments' corrections eliminated, the bounds applied) and its length in standard errors,
-``sqrt(dg' S dg / s^2)`` with ``S`` the reduced normal matrix and ``s^2`` the residual
-variance; that length bounds every single parameter's move in its own standard errors. The fit
-has *converged* when the step is below ``settings.step_tolerance`` (0.05: no further iteration
-can move any parameter by more than 5 % of its standard error); a gradient and a step test in
-one, in the units the results are read in. The simulated cost has a resolution (the
-integrator's tolerance): where no damped step lowers it any more and the step left is below
-``settings.resolution_tolerance`` (0.5) standard errors, the fit has also converged
-(``stopping: resolution``), to within that figure, which ``params.json`` gives. It *stops
+**Steps.** Each iteration computes the full Gauss-Newton step of the model parameters (the
+segments' corrections eliminated, the bounds applied) and tries it first, then damped ones
+(Marquardt's damping, scaled by the diagonal, holds back most a poorly determined combination
+of well-determined parameters, along which damped steps only creep). The Jacobians are forward
+differences until a step gives less than half of the chi^2 decrease the Gauss-Newton step
+promised, or the iteration would stop without converging (below), then central ones: near
+the optimum the forward differences' error (half the step times the residuals' second
+derivative) can turn the gradient uphill along such a combination (on data without a hidden
+effect: a Gauss-Newton step of 1.4 standard errors along which the cost rose; 0.47 with central
+differences, along which it fell as predicted).
+
+**Stopping.** The Gauss-Newton step's length in standard errors, ``sqrt(dg' S dg / s^2)`` with
+``S`` the reduced normal matrix and ``s^2`` the residual variance, bounds every single
+parameter's move in its own standard errors. The fit has *converged* when it is below
+``settings.step_tolerance`` (0.05: no further iteration can move any parameter by more than 5 %
+of its standard error), a gradient and a step test in one, in the units the results are read
+in; or when, with central differences, it is below ``settings.resolution_tolerance`` (1):
+the step left then promises a chi^2 decrease below ``2 settings.min_decrease`` = 1, what
+counts as insignificant (``stopping: resolution``; ``params.json`` gives the figure). A
+forward-difference step below it is checked with central differences first. The fit *stops
 without converging*, and says so in ``params.json`` (``statistics``: ``converged``,
-``stopping``, ``optimizer``) and in a warning, when ``settings.stall_iterations`` accepted
-steps in a row each lower chi^2 by less than ``2 settings.min_decrease`` (a change no test
-could notice) or the cost by less than ``settings.min_relative_decrease`` (1e-4) of itself
-(where model error, not noise, makes the cost, chi^2 overstates what a step gains), although
-the Gauss-Newton model promised more: a model that lacks part of the physics creeps along a
-valley. Also when no damped step lowers the cost, or after ``settings.max_iterations``.
+``stopping``, ``optimizer``) and in a warning, when, with central differences, no damped step
+lowers the cost (``no_decrease``), or ``settings.stall_iterations`` accepted steps in a row each
+lower chi^2 by less than ``2 settings.min_decrease`` (a change no test could notice) or the
+cost by less than ``settings.min_relative_decrease`` (1e-4) of itself (where model error, not
+noise, makes the cost, chi^2 overstates what a step gains), each less than half of what the
+Gauss-Newton step promised (``no_significant_decrease``: a model that lacks part of the physics
+creeps along a valley); or after ``settings.max_iterations``.
 """
 
 from __future__ import annotations
@@ -79,11 +90,60 @@ class Segment:
     u_values: FloatArray
 
 
+@dataclass(frozen=True, slots=True)
+class ShootingProblem:
+    """Stage 2's least squares (:func:`shooting_problem`): the model parameters ``g`` (internal
+    layout ``lay``, bounds ``lb``/``ub``, start ``g0`` from stage 1; ``to_physical`` maps them
+    to the paper's parameters) and each segment's initial-state corrections ``d`` (``n_d[i]``
+    of segment ``i``). ``residuals(g, d)`` are per segment, in encoder counts;
+    ``jacobians(g, d, r)`` their forward differences ``(A, B)``, per segment, in ``g`` and in
+    its ``d``; ``values_of(g, c)`` condition ``c``'s parameters by name."""
+
+    nc: int
+    fixed: list[dict[str, float]]
+    free: list[list[str]]
+    all_free: list[str]
+    lay: ParameterLayout
+    segments: list[Segment]
+    to_physical: FloatArray
+    lb: FloatArray
+    ub: FloatArray
+    g0: FloatArray
+    n_d: list[int]
+    by_cond: list[list[int]]
+    values_of: Callable[[FloatArray, int], dict[str, float]]
+    residuals: Callable[[FloatArray, list[FloatArray]], list[FloatArray]]
+    jacobians: Callable[..., tuple[list[FloatArray], list[FloatArray]]]
+
+
+@dataclass(frozen=True, slots=True)
+class Minimum:
+    """Where :func:`levenberg_marquardt` stopped: ``g``, ``d``, residuals ``r``, why
+    (``stop``), after ``n_iter`` iterations, the Gauss-Newton step left in standard errors,
+    the residuals' degrees of freedom, the Jacobians there if they were computed there, and
+    whether they are central differences (else forward)."""
+
+    g: FloatArray
+    d: list[FloatArray]
+    r: list[FloatArray]
+    stop: Stop
+    n_iter: int
+    gn_step_se: float
+    dof: int
+    jacobians: tuple[list[FloatArray], list[FloatArray]] | None
+    central: bool
+
+
+def _cost(r: Sequence[FloatArray]) -> float:
+    return 0.5 * sum(float(ri @ ri) for ri in r)
+
+
 def make_segments(prepared: Sequence[Prepared], cond_index: Mapping[str, int],
                   settings: IdentificationSettings) -> list[Segment]:
-    """One segment per lower-disc slip phase (from just before break-away into the next stick)
-    and ``horizon_s`` windows in long slip-only stretches; at most ``max_segments_per_run``
-    per run, spread evenly."""
+    """One segment per lower-disc slip phase (from ``pre_break_s`` before break-away into the
+    next stick, or ``horizon_s`` past the break-away where no stick follows) and ``horizon_s``
+    windows in long slip-only stretches; at most ``max_segments_per_run`` per run, spread
+    evenly."""
     out = []
     for r in prepared:
         dt = sample_interval(r.t)
@@ -95,8 +155,11 @@ def make_segments(prepared: Sequence[Prepared], cond_index: Mapping[str, int],
             if s1 >= len(r.t) - 2:
                 continue
             start = max(s0, s1 - pre)
-            nxt = sticks[k + 1][0] if k + 1 < len(sticks) else len(r.t) - 1
-            end = min(len(r.t) - 1, nxt + pre)
+            # A slip phase that never sticks again is a slip-only stretch: its break-away
+            # segment ends a horizon later, not with the run (tens of seconds open-loop would
+            # make one segment's drift the whole cost, and its simulation the whole time).
+            end = (min(len(r.t) - 1, sticks[k + 1][0] + pre) if k + 1 < len(sticks)
+                   else min(len(r.t) - 1, s1 + horizon))
             if end - start > 10:
                 spans.append((start, end))
         for g0, g1 in intervals(~r.rest_l):
@@ -137,9 +200,11 @@ def _mode(at_rest: bool, omega: float, T_req: float, lo: float, hi: float) -> in
 
 
 def simulate_segment(seg: Segment, v: Mapping[str, float], rtol: float,
-                     correction: Sequence[float] = (0.0, 0.0, 0.0)) -> FloatArray:
+                     correction: Sequence[float] = (0.0, 0.0, 0.0),
+                     model: _sim.KernelModel | None = None) -> FloatArray:
     """Simulated ``[theta_u, theta_l]`` at the segment's samples (shape (n, 2)), from the
-    measured initial state plus ``correction`` of ``(alpha, omega_u, omega_l)``."""
+    measured initial state plus ``correction`` of ``(alpha, omega_u, omega_l)``; ``model``:
+    ``v`` packed (:meth:`KernelModel.paper`), where many segments share ``v``."""
     y0 = seg.y0.copy()
     y0[:3] += correction
     u0 = seg.u_values[0]
@@ -157,7 +222,7 @@ def simulate_segment(seg: Segment, v: Mapping[str, float], rtol: float,
         y0[1] = 0.0
     if modes[1] == 0:
         y0[2] = 0.0
-    out = _sim.integrate(_sim.KernelModel.paper(v), y0, modes, seg.u_times, seg.u_values,
+    out = _sim.integrate(model or _sim.KernelModel.paper(v), y0, modes, seg.u_times, seg.u_values,
                          seg.t_eval, t0=seg.t_eval[0], t_end=seg.t_eval[-1], rtol=rtol,
                          atol=rtol * 1e-3, max_step=max_step, max_steps=2_000_000,
                          switch_capacity=4096)
@@ -196,10 +261,12 @@ def fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
         return _fit_output_error(prepared, names, cond_index, known, ee, settings, pool.map)
 
 
-def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
-                      cond_index: Mapping[str, int], known: Sequence[Mapping[str, float]],
-                      ee: EquationErrorFit, settings: IdentificationSettings,
-                      pool_map: Callable[..., Iterable[Any]]) -> IdentificationResult:
+def shooting_problem(prepared: Sequence[Prepared], names: Sequence[str],
+                     cond_index: Mapping[str, int], known: Sequence[Mapping[str, float]],
+                     ee: EquationErrorFit, settings: IdentificationSettings,
+                     pool_map: Callable[..., Iterable[Any]] = map) -> ShootingProblem:
+    """Stage 2's least-squares problem over the conditions ``names``, from stage 1's ``ee``
+    (its held parameters stay held); the simulations run through ``pool_map``."""
     nc = len(names)
     # Held parameters (not determined by the data) are fixed like known ones.
     fixed = [{**known[c], **{n: h.value for n, h in ee.held[c].items()}} for c in range(nc)]
@@ -243,20 +310,24 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
     # break-away by milliseconds and the whole slip phase with it): corrections of alpha
     # [counts], omega_u and, where the lower disc slips at the start, omega_l [rad/s].
     n_d = [2 if seg.lower_at_rest else 3 for seg in segments]
-    d = [np.zeros(k) for k in n_d]
 
-    def seg_residual(i, vals, di):
+    def packed(g):
+        """Each condition's parameters at ``g``, by name and packed for the kernel."""
+        return [(v, _sim.KernelModel.paper(v)) for v in (values_of(g, c) for c in range(nc))]
+
+    def seg_residual(i, at, di):
         seg = segments[i]
         qu, ql = q[seg.condition]
         corr = (di[0] * ql, di[1], di[2] if di.size > 2 else 0.0)
-        sim = simulate_segment(seg, vals[seg.condition], settings.rtol, corr)
+        v, model = at[seg.condition]
+        sim = simulate_segment(seg, v, settings.rtol, corr, model)
         out = np.concatenate([(sim[1:, 0] - seg.theta_u[1:]) / qu,
                               (sim[1:, 1] - seg.theta_l[1:]) / ql])
         return np.nan_to_num(out, nan=1e6, posinf=1e6, neginf=-1e6)
 
     def all_residuals(g, d):
-        vals = [values_of(g, c) for c in range(nc)]
-        return list(pool_map(lambda i: seg_residual(i, vals, d[i]), range(len(segments))))
+        at = packed(g)
+        return list(pool_map(lambda i: seg_residual(i, at, d[i]), range(len(segments))))
 
     # Columns of g that move together in one finite-difference pass: a parameter's copies in
     # different conditions touch disjoint segments.
@@ -265,120 +336,179 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
         passes.setdefault(name, set()).add(k)
     by_cond = [[i for i, sg in enumerate(segments) if sg.condition == c] for c in range(nc)]
 
-    # Forward-difference step: the square root of the simulator's relative accuracy balances
-    # truncation against the integrator's noise (1e-5 put the noise at the scale of the
-    # standard errors of the best-determined parameters, k_theta and J_A).
+    # Difference step: the square root of the simulator's relative accuracy balances
+    # forward differences' truncation against the integrator's noise (1e-5 put the noise at
+    # the scale of the standard errors of the best-determined parameters, k_theta and J_A).
     h_rel = float(np.sqrt(settings.rtol))
 
-    def jacobians(g, d, r):
-        """Forward differences; every column's simulations in one pool (the kernel releases
-        the GIL), each writing its own column, so the result does not depend on the threads."""
+    def jacobians(g, d, r, central=False):
+        """Forward (``central``: central) differences; every column's simulations in one pool
+        (the kernel releases the GIL), each writing its own column, so the result does not
+        depend on the threads."""
         A = [np.zeros((ri.size, n_g)) for ri in r]
         B = [np.zeros((ri.size, k)) for ri, k in zip(r, n_d, strict=True)]
-        tasks = []  # (matrix, column, segment, parameter values, corrections, step)
+        signs = (1.0, -1.0) if central else (1.0,)
+        tasks = []  # (matrix, column, segment, step, [(packed parameters, corrections)])
         for name, cols in passes.items():
-            gp = g.copy()
-            steps = {}
-            for k in cols:
-                steps[k] = h_rel * max(abs(g[k]), 1e-3)
-                gp[k] += steps[k]
-            vals = [values_of(gp, c) for c in range(nc)]
+            steps = {k: h_rel * max(abs(g[k]), 1e-3) for k in cols}
+            ats = []
+            for sign in signs:
+                gp = g.copy()
+                for k in cols:
+                    gp[k] += sign * steps[k]
+                ats.append(packed(gp))
             for c in range(nc):
                 if name in free[c]:  # a known or held copy is no column of this fit
                     k = lay.index[(name, c)]
-                    tasks += [(A[i], k, i, vals, d[i], steps[k]) for i in by_cond[c]]
-        vals = [values_of(g, c) for c in range(nc)]
+                    tasks += [(A[i], k, i, steps[k], [(at, d[i]) for at in ats])
+                              for i in by_cond[c]]
+        at = packed(g)
         for i in range(len(segments)):
             for j in range(n_d[i]):
-                dp = d[i].copy()
-                dp[j] += h_rel
-                tasks.append((B[i], j, i, vals, dp, h_rel))
+                moved = []
+                for sign in signs:
+                    dp = d[i].copy()
+                    dp[j] += sign * h_rel
+                    moved.append((at, dp))
+                tasks.append((B[i], j, i, h_rel, moved))
 
         def column(task):
-            M, col, i, v, di, h = task
-            M[:, col] = (seg_residual(i, v, di) - r[i]) / h
+            M, col, i, h, moved = task
+            plus = seg_residual(i, *moved[0])
+            M[:, col] = ((plus - seg_residual(i, *moved[1])) / (2.0 * h) if central
+                         else (plus - r[i]) / h)
 
         for _ in pool_map(column, tasks):
             pass
         return A, B
 
-    def cost(r):
-        return 0.5 * sum(float(ri @ ri) for ri in r)
+    return ShootingProblem(nc, fixed, free, all_free, lay, segments, to_physical, lb, ub, g0,
+                           n_d, by_cond, values_of, all_residuals, jacobians)
 
+
+def levenberg_marquardt(problem: ShootingProblem, settings: IdentificationSettings) -> Minimum:
+    """Minimise the problem's cost by Levenberg-Marquardt from stage 1's estimates, each
+    segment's corrections eliminated in every step (Schur complement); stops as the module
+    docstring says."""
+    P = problem
+    segments, n_g, lb, ub = P.segments, P.lay.size, P.lb, P.ub
+    all_residuals, jacobians = P.residuals, P.jacobians
+    d = [np.zeros(k) for k in P.n_d]
     log.info("output error: %d segments, %d model parameters, Levenberg-Marquardt",
              len(segments), n_g)
-    g = g0.copy()
+    g = P.g0.copy()
     r = all_residuals(g, d)
-    c0 = cost(r)
-    dof = max(1, sum(ri.size for ri in r) - n_g - sum(n_d))
+    c0 = _cost(r)
+    dof = max(1, sum(ri.size for ri in r) - n_g - sum(P.n_d))
     lam = 1e-3
     n_iter, gn_step_se = 0, float("nan")
     stop = Stop("max_iterations", f"the iteration limit ({settings.max_iterations}) was "
                 "reached before any convergence test held")
-    small = 0  # consecutive accepted steps without a significant decrease
+    creep = 0  # consecutive insignificant steps that gave less than half of their promise
+    central = False  # forward differences until they fall short (module docstring, "Steps")
     for n_iter in range(1, settings.max_iterations + 1):
-        A, B = jacobians(g, d, r)
+        A, B = jacobians(g, d, r, central)
         at_optimum = True  # A, B are the Jacobians at (g, d) until a step is taken
         H_gg = sum(Ai.T @ Ai for Ai in A)
         b_g = sum(Ai.T @ ri for Ai, ri in zip(A, r, strict=True))
 
         # Gradient test: the full Gauss-Newton step (within the bounds), in standard errors.
-        S0, s0, _ = _reduced(A, B, r, H_gg, b_g, 0.0)
-        s2 = 2.0 * cost(r) / dof
+        S0, s0, parts0 = _reduced(A, B, r, H_gg, b_g, 0.0)
+        s2 = 2.0 * _cost(r) / dof
         step = np.clip(g - np.linalg.lstsq(S0, s0, rcond=None)[0], lb, ub) - g
         gn_step_se = float(np.sqrt(max(float(step @ S0 @ step), 0.0) / s2))
         if gn_step_se < settings.step_tolerance:
             stop = Stop("converged", f"the Gauss-Newton step is {gn_step_se:.2g} standard "
                         f"errors (below {settings.step_tolerance:g})")
             break
+        if gn_step_se < settings.resolution_tolerance and central:
+            stop = Stop("resolution", (
+                f"the Gauss-Newton step left (central differences) is {gn_step_se:.2g} "
+                f"standard errors: it promises a chi^2 decrease of {gn_step_se**2:.2g}, below "
+                f"what counts as significant ({2 * settings.min_decrease:g})"))
+            break
+        if gn_step_se < settings.resolution_tolerance:
+            log.info("output error: Gauss-Newton step %.3g standard errors with forward "
+                     "differences; checked with central differences", gn_step_se)
+            central, creep, lam = True, 0, 1e-3
+            continue
         improved = False
+        # The Gauss-Newton step first, then damped ones (module docstring, "Steps"): the
+        # damping held back k_theta, J_A and the lower friction moving together, steps gave a
+        # tenth of the chi^2 decrease promised, iteration after iteration.
+        lam_try = 0.0
         while lam < 1e10:
-            S, s_vec, parts = _reduced(A, B, r, H_gg, b_g, lam)
+            S, s_vec, parts = (S0, s0, parts0) if lam_try == 0.0 else _reduced(
+                A, B, r, H_gg, b_g, lam_try)
             dg = -np.linalg.lstsq(S, s_vec, rcond=None)[0]
             g_new = np.clip(g + dg, lb, ub)
             dg = g_new - g
             d_new = [di - M_inv @ (btr + AtB.T @ dg)
                      for di, (M_inv, btr, AtB) in zip(d, parts, strict=True)]
             r_new = all_residuals(g_new, d_new)
-            c_new = cost(r_new)
-            if c_new < cost(r):
+            c_new = _cost(r_new)
+            if c_new < _cost(r):
                 improved = True
-                decrease = (cost(r) - c_new) / s2  # half the decrease of chi^2
-                relative = (cost(r) - c_new) / cost(r)
+                decrease = (_cost(r) - c_new) / s2  # half the decrease of chi^2
+                relative = (_cost(r) - c_new) / _cost(r)
                 g, d, r = g_new, d_new, r_new
                 at_optimum = False
-                lam = max(lam / 3.0, 1e-9)
+                if lam_try > 0.0:
+                    lam = max(lam / 3.0, 1e-9)
                 break
-            lam *= 4.0
+            if lam_try > 0.0:
+                lam *= 4.0
+            lam_try = lam
         log.info("output error: iteration %d, cost %.6g (start %.6g), lambda %.1e, "
-                 "Gauss-Newton step %.3g standard errors", n_iter, cost(r), c0, lam,
-                 gn_step_se)
+                 "Gauss-Newton step %.3g standard errors (promising a chi^2 decrease of %.3g; "
+                 "the step taken: %.3g)", n_iter, _cost(r), c0, lam, gn_step_se,
+                 gn_step_se**2, 2.0 * decrease if improved else 0.0)
+        ended = None  # a stop without convergence
         if not improved:
-            if gn_step_se < settings.resolution_tolerance:
-                stop = Stop("resolution", (
-                    f"no step lowers the simulated cost any more; the Gauss-Newton step left, "
-                    f"{gn_step_se:.2g} standard errors, promises a chi^2 decrease of "
-                    f"{gn_step_se**2:.2g}, below what the simulator's tolerance resolves"))
-            else:
-                stop = Stop("no_decrease", "no step along the gradient decreases the cost, "
-                            f"while the Gauss-Newton step is {gn_step_se:.2g} standard errors")
+            ended = Stop("no_decrease", "no step along the gradient decreases the cost, "
+                         f"while the Gauss-Newton step is {gn_step_se:.2g} standard errors")
+        else:
+            # Insignificant: chi^2 fell by less than 2 min_decrease, or the cost by less than
+            # min_relative_decrease of itself (where model error, not noise, makes the cost,
+            # chi^2 overstates what a step gains); several in a row, each less than half of
+            # what the Gauss-Newton step promised (gn_step_se^2, the decrease of chi^2 it
+            # predicts): a valley.
+            slight = (decrease < settings.min_decrease
+                      or relative < settings.min_relative_decrease)
+            creep = creep + 1 if slight and 2.0 * decrease < 0.5 * gn_step_se**2 else 0
+            if creep >= settings.stall_iterations:
+                ended = Stop("no_significant_decrease", (
+                    f"{creep} steps in a row lowered chi^2 by less than "
+                    f"{2 * settings.min_decrease:g} or the cost by less than "
+                    f"{settings.min_relative_decrease:g} of itself, less than half of what the "
+                    f"Gauss-Newton step of {gn_step_se:.2g} standard errors promised: the model "
+                    "follows a valley it cannot leave, as a model that lacks part of the physics "
+                    "does"))
+        short = (improved and gn_step_se >= settings.resolution_tolerance
+                 and 2.0 * decrease < 0.5 * gn_step_se**2)
+        if (ended is not None or short) and not central:
+            # Forward differences err by h/2 times the residuals' second derivative, central
+            # ones by h^2/6 times the third (module docstring, "Steps").
+            log.info("output error: %s with forward differences; on with central differences",
+                     ended.kind if ended else "a step gave less than half of its promise")
+            central, creep, lam = True, 0, 1e-3
+            continue
+        if ended is not None:
+            stop = ended
             break
-        # Insignificant: chi^2 fell by less than 2 min_decrease, or the cost by less than
-        # min_relative_decrease of itself (where model error, not noise, makes the cost, chi^2
-        # overstates what a step gains), where the Gauss-Newton model promised more
-        # (gn_step_se^2 is the decrease of chi^2 it predicts).
-        promised = gn_step_se**2 >= 2.0 * settings.min_decrease
-        slight = (decrease < settings.min_decrease
-                  or relative < settings.min_relative_decrease)
-        small = small + 1 if promised and slight else 0
-        if small >= settings.stall_iterations:
-            stop = Stop("no_significant_decrease", (
-                f"{small} steps in a row lowered chi^2 by less than "
-                f"{2 * settings.min_decrease:g} or the cost by less than "
-                f"{settings.min_relative_decrease:g} of itself, while the Gauss-Newton step "
-                f"stayed at {gn_step_se:.2g} standard errors: the model follows a valley it "
-                "cannot leave, as a model that lacks part of the physics does"))
-            break
+    return Minimum(g, d, r, stop, n_iter, gn_step_se, dof,
+                   (A, B) if at_optimum else None, central)
+
+
+def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
+                      cond_index: Mapping[str, int], known: Sequence[Mapping[str, float]],
+                      ee: EquationErrorFit, settings: IdentificationSettings,
+                      pool_map: Callable[..., Iterable[Any]]) -> IdentificationResult:
+    P = shooting_problem(prepared, names, cond_index, known, ee, settings, pool_map)
+    nc, free, lay, segments, by_cond = P.nc, P.free, P.lay, P.segments, P.by_cond
+    to_physical, values_of, n_g = P.to_physical, P.values_of, P.lay.size
+    m = levenberg_marquardt(P, settings)
+    g, d, r, stop, n_iter, gn_step_se = m.g, m.d, m.r, m.stop, m.n_iter, m.gn_step_se
     converged = stop.kind in ("converged", "resolution")
     message = ("converged: " if converged else "not converged: ") + stop.reason
 
@@ -387,9 +517,9 @@ def _fit_output_error(prepared: Sequence[Prepared], names: Sequence[str],
     # Standard errors: each segment's initial-state corrections are eliminated (Schur
     # complement), leaving its contribution S_i, g_i to the normal equations of the model
     # parameters.
-    if n_iter == 0 or not at_optimum:  # else the last iteration's are at the optimum already
-        A, B = jacobians(g, d, r)
-    s2 = 2.0 * cost(r) / dof
+    # The last iteration's Jacobians where no step was taken after them.
+    A, B = m.jacobians if m.jacobians is not None else P.jacobians(g, d, r, m.central)
+    s2 = 2.0 * _cost(r) / m.dof
     S_i, g_i = [], []
     for Ai, Bi, ri in zip(A, B, r, strict=True):
         BtB_inv = np.linalg.pinv(Bi.T @ Bi)

@@ -55,12 +55,11 @@ class IdentificationSettings:
     ``max_iterations``, ``step_tolerance``, ``resolution_tolerance``, ``min_decrease``,
     ``min_relative_decrease``, ``stall_iterations``: when stage 2's Levenberg-Marquardt
     iteration stops (:mod:`stickslip.identify.output_error`, "Stopping"): converged once the
-    full Gauss-Newton step is below ``step_tolerance`` standard errors, or below
-    ``resolution_tolerance`` where no damped step lowers the simulated cost any more; given up
-    once ``stall_iterations`` accepted steps in a row each decrease chi^2 (twice the cost over
-    the residual variance) by less than ``2 min_decrease``, or the cost by less than
-    ``min_relative_decrease`` of itself, where the Gauss-Newton step promised more; or after
-    ``max_iterations``;
+    full Gauss-Newton step is below ``step_tolerance`` standard errors, or, with central
+    differences, below ``resolution_tolerance``; given up after ``stall_iterations`` accepted
+    steps in a row each decrease chi^2 (twice the cost over the residual variance) by less
+    than ``2 min_decrease``, or the cost by less than ``min_relative_decrease`` of itself, and
+    by less than half of what the Gauss-Newton step promised, or after ``max_iterations``;
     ``poorly_determined``: relative standard error above which a parameter is flagged;
     ``seed``: of the bootstrap; ``defaults``: values at which to hold parameters the data do not
     determine, overriding :data:`stickslip.identify.identifiability.DEFAULTS` (e.g. a known
@@ -82,7 +81,7 @@ class IdentificationSettings:
     rtol: float = 1e-8
     max_iterations: int = 40
     step_tolerance: float = 0.05
-    resolution_tolerance: float = 0.5
+    resolution_tolerance: float = 1.0
     min_decrease: float = 0.5
     min_relative_decrease: float = 1e-4
     stall_iterations: int = 3
