@@ -17,6 +17,9 @@ $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@# numba's compile of the simulator kernel, once, here rather than in the first run
+	$(BIN)/python -c "from stickslip.simulate import warm_up; \
+	  print(f'compiled the simulator kernel in {warm_up():.0f} s (cached on disk)')"
 	touch $@
 
 install: $(BIN)/.installed

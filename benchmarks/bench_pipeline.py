@@ -10,8 +10,9 @@ In a fresh copy of the project's tracked files (no results, an empty numba cache
    ``snakemake`` rerun (what a lab does after a measurement day).
 
 Each run prints its wall time and the time per rule: the sum over the rule's jobs of their wall
-times (from Snakemake's log: a job's start to its "Finished"), their number, and the longest
-job. With ``--cores 2`` jobs overlap, so the sum over rules exceeds the wall time.
+times (from Snakemake's log: a job's start to its "Finished"), their number, the longest job,
+and, for the rules with a ``benchmark:`` file, their CPU time. With ``--cores 2`` jobs overlap,
+so the sum over rules exceeds the wall time.
 
 Run: ``.venv/bin/python benchmarks/bench_pipeline.py [--cores 2] [--add-condition]
 [--keep DIR]``. The figures
@@ -88,8 +89,23 @@ def job_times(log_text: str) -> dict[str, list[float]]:
     return dict(out)
 
 
+def cpu_times(work: Path, since: float) -> dict[str, float]:
+    """Rule -> CPU seconds of its jobs written since ``since`` (epoch), from the ``benchmark:``
+    files of the rules that have one (``benchmarks/out/<rule>[/<condition>].tsv``)."""
+    out: dict[str, float] = defaultdict(float)
+    root = work / "benchmarks" / "out"
+    for f in root.rglob("*.tsv") if root.is_dir() else ():
+        if f.stat().st_mtime >= since:
+            rule = f.relative_to(root).parts[0].removesuffix(".tsv")
+            header, values = f.read_text().splitlines()[:2]
+            row = dict(zip(header.split("\t"), values.split("\t"), strict=True))
+            out[rule] += float(row["cpu_time"])
+    return dict(out)
+
+
 def run_pipeline(work: Path, cache: Path, raw: Path, cores: int, label: str) -> dict:
-    """One ``snakemake`` run; its wall time and time per rule."""
+    """One ``snakemake`` run; its wall time and, per rule, the jobs' wall and CPU times."""
+    since = time.time()
     start = time.perf_counter()
     proc = subprocess.run([str(SNAKEMAKE), "--cores", str(cores), "--config", f"raw={raw}"],
                           cwd=work, env=_env(work, cache), capture_output=True, text=True)
@@ -98,12 +114,14 @@ def run_pipeline(work: Path, cache: Path, raw: Path, cores: int, label: str) -> 
         sys.stderr.write(proc.stderr[-4000:])
         raise SystemExit(f"{label}: snakemake failed ({proc.returncode})")
     rules = job_times(proc.stderr + proc.stdout)
+    cpu = cpu_times(work, since)
     print(f"\n{label}: {wall:.1f} s wall, {sum(map(len, rules.values()))} jobs")
-    print(f"  {'rule':34s} {'jobs':>4s} {'sum [s]':>9s} {'max [s]':>9s}")
+    print(f"  {'rule':34s} {'jobs':>4s} {'sum [s]':>9s} {'max [s]':>9s} {'cpu [s]':>9s}")
     for rule, times in sorted(rules.items(), key=lambda kv: -sum(kv[1])):
-        print(f"  {rule:34s} {len(times):4d} {sum(times):9.1f} {max(times):9.1f}")
-    return {"wall_s": wall, "rules": {r: {"jobs": len(t), "sum_s": sum(t), "max_s": max(t)}
-                                      for r, t in rules.items()}}
+        cpu_text = f"{cpu[rule]:9.1f}" if rule in cpu else f"{'-':>9s}"
+        print(f"  {rule:34s} {len(times):4d} {sum(times):9.1f} {max(times):9.1f} {cpu_text}")
+    return {"wall_s": wall, "rules": {r: {"jobs": len(t), "sum_s": sum(t), "max_s": max(t),
+                                          "cpu_s": cpu.get(r)} for r, t in rules.items()}}
 
 
 def main() -> None:

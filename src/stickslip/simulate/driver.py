@@ -249,6 +249,17 @@ def run(model, y0, modes0, u_times, u_values, t_eval, control, events):
                         n_rejected, n_rhs, t, y, mode, stop_reason, extrema)
 
 
+#: ``Events.none(n)`` by ``n``: the kernel only reads them, and building them costs as much as
+#: a short segment's integration.
+_NO_EVENTS: dict[int, Events] = {}
+
+
+def _no_events(n: int) -> Events:
+    if n not in _NO_EVENTS:
+        _NO_EVENTS[n] = Events.none(n)
+    return _NO_EVENTS[n]
+
+
 def integrate(model: KernelModel, y0: npt.ArrayLike, modes0: npt.ArrayLike,
               u_times: npt.ArrayLike, u_values: npt.ArrayLike, t_eval: npt.ArrayLike, *,
               t0: float, t_end: float, rtol: float, atol: float, max_step: float,
@@ -285,7 +296,7 @@ def integrate(model: KernelModel, y0: npt.ArrayLike, modes0: npt.ArrayLike,
     u_times = np.ascontiguousarray(u_times, dtype=np.float64)
     u_values = np.ascontiguousarray(u_values, dtype=np.float64)
     t_eval = np.ascontiguousarray(t_eval, dtype=np.float64)
-    events = Events.none(y0.shape[0]) if events is None else events
+    events = _no_events(y0.shape[0]) if events is None else events
     capacity = int(switch_capacity)
     while True:
         control = Control(float(t0), float(t_end), float(rtol), float(atol), float(max_step),
