@@ -5,7 +5,12 @@ The model is simulated exactly (:mod:`stickslip.simulate`) over short :class:`Se
 start from measured states (:func:`make_segments`, :func:`simulate_segment`); the residuals are
 the simulated minus the measured angles of both discs in encoder counts, minimised by
 Levenberg-Marquardt over the model parameters and each segment's initial-state corrections
-(:func:`fit_output_error`), started from stage 1's estimates.
+(:func:`fit_output_error`: :func:`shooting_problem`, :func:`levenberg_marquardt`), started from
+stage 1's estimates. It is kept over ``scipy.optimize.least_squares`` (``trf``, the same
+Jacobian as a sparse matrix, bounds, lsmr): on the shipped data and on three rig datasets
+without a hidden effect that took 1.1-4.5 times as long with its cost test at
+``min_relative_decrease`` and 8-13 times with its default, and ended at a higher cost every time
+(``benchmarks/bench_optimizer.py``).
 
 **Steps.** Each iteration computes the full Gauss-Newton step of the model parameters (the
 segments' corrections eliminated, the bounds applied) and tries it first, then damped ones
