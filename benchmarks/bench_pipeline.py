@@ -54,6 +54,20 @@ def _copy_project(target: Path) -> None:
             shutil.copy2(src, dst)
 
 
+def workspace(keep: Path | None, prefix: str, data: str):
+    """A fresh copy of the project in ``keep`` (or a temporary folder, returned to be kept
+    alive), beside an empty numba cache and an empty folder ``data``:
+    ``(temporary folder or None, (project, cache, data))``."""
+    tmp = None if keep else tempfile.TemporaryDirectory(prefix=prefix)
+    base = keep or Path(tmp.name)
+    paths = base / "project", base / "numba_cache", base / data
+    for p in paths:
+        shutil.rmtree(p, ignore_errors=True)
+        p.mkdir(parents=True)
+    _copy_project(paths[0])
+    return tmp, paths
+
+
 def _env(work: Path, cache: Path) -> dict[str, str]:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(work / "src"))
     env.pop("CI", None)
@@ -133,13 +147,7 @@ def main() -> None:
                         "after adding it")
     parser.add_argument("--json", type=Path, help="also write the figures here")
     args = parser.parse_args()
-    tmp = None if args.keep else tempfile.TemporaryDirectory(prefix="bench_pipeline_")
-    base = args.keep or Path(tmp.name)
-    work, cache, raw = base / "project", base / "numba_cache", base / "raw"
-    for p in (work, cache, raw):
-        shutil.rmtree(p, ignore_errors=True)
-        p.mkdir(parents=True)
-    _copy_project(work)
+    tmp, (work, cache, raw) = workspace(args.keep, "bench_pipeline_", "raw")
     conditions = sorted(p.name for p in (work / "data" / "raw").iterdir() if p.is_dir())
     figures: dict = {"cores": args.cores, "conditions": conditions}
 

@@ -20,13 +20,12 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 import yaml
-from bench_pipeline import ROOT, _copy_project, _env, cold_compile, run_pipeline
+from bench_pipeline import ROOT, _env, cold_compile, run_pipeline, workspace
 
 
 def rule_stages() -> dict[str, str]:
@@ -58,13 +57,7 @@ def main() -> None:
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--keep", type=Path, help="work in this folder and keep it")
     args = parser.parse_args()
-    tmp = None if args.keep else tempfile.TemporaryDirectory(prefix="bench_scaling_")
-    base = args.keep or Path(tmp.name)
-    work, cache, data = base / "project", base / "numba_cache", base / "data"
-    for p in (work, cache, data):
-        shutil.rmtree(p, ignore_errors=True)
-        p.mkdir(parents=True)
-    _copy_project(work)
+    tmp, (work, cache, data) = workspace(args.keep, "bench_scaling_", "data")
     print(f"cold compile (not counted below): {cold_compile(work, cache):.1f} s", flush=True)
     spec_file = data / "spec.yaml"
     spec_file.write_text(yaml.safe_dump(spec_with(max(args.counts)), sort_keys=False))
