@@ -444,3 +444,17 @@ def test_a_slip_branch_creeping_to_a_homoclinic_end_ends_within_a_bounded_cost()
     assert creeping[0]["u_c_range"][0] == pytest.approx(0.16372, abs=1e-5)
     assert creeping[0]["points"] < 600
     assert d.points["statistics"]["map_evaluations"] < 10_000
+
+
+def test_a_chattering_return_fails_instead_of_retrying_without_bound():
+    # An identified model of a variant protocol (positive voltages only, a hidden string
+    # damping): near A the stick-slip branch's trial orbits make the modes chatter, a million
+    # switches in 1.2e-7 s; each retry with an 8 times larger switch buffer ran 8 times longer,
+    # and the continuation did not end in 15 minutes.
+    p = NOMINAL.replace(J_u=0.479127, T_su=0.344924, dT_su=0.0, b_u=2.41918, db_u=0.0,
+                        k_theta=0.079113, J_A=0.041491, T_sl=0.231674, T_cl=0.004309,
+                        omega_sl=1.192797, delta_sl=0.669012, b_l=0.018947, name="chatter")
+    d = bifurcation_diagram(p)
+    assert d.points["statistics"]["map_evaluations"] < 5_000
+    stick = [b for b in d.points["branches"].values() if b.get("orbit") == ORBIT_STICK_SLIP]
+    assert stick and stick[0]["u_c_range"][0] < d.points["A"]["u_c"] + 0.05

@@ -249,6 +249,9 @@ def run(model, y0, modes0, u_times, u_values, t_eval, control, events):
                         n_rejected, n_rhs, t, y, mode, stop_reason, extrema)
 
 
+#: A full mode-switch buffer before this fraction of the interval is chattering, not retried.
+CHATTER_FRACTION = 1e-6
+
 #: ``Events.none(n)`` by ``n``: the kernel only reads them, and building them costs as much as
 #: a short segment's integration.
 _NO_EVENTS: dict[int, Events] = {}
@@ -283,7 +286,8 @@ def integrate(model: KernelModel, y0: npt.ArrayLike, modes0: npt.ArrayLike,
     rtol, atol, max_step, max_steps
         DOP853's tolerances, its largest step [s] and the most steps before giving up.
     switch_capacity : int
-        Initial size of the mode-switch buffer (enlarged and rerun when it fills).
+        Initial size of the mode-switch buffer (enlarged and rerun when it fills, unless it
+        filled within :data:`CHATTER_FRACTION` of the interval: then the run has failed).
     events : Events, optional
         Stops, held modes and tracked extrema (:func:`stickslip.simulate.flow`); default none.
 
@@ -303,6 +307,11 @@ def integrate(model: KernelModel, y0: npt.ArrayLike, modes0: npt.ArrayLike,
                           int(max_steps), capacity)
         out = run(model, y0, modes0, u_times, u_values, t_eval, control, events)
         if out.status != SWITCH_CAPACITY:
+            return out
+        if out.t - t0 < CHATTER_FRACTION * (t_end - t0):
+            # The buffer filled within a millionth of the interval: the modes chatter (switches
+            # piling up towards one instant), and a larger buffer would only chatter longer
+            # (a million switches in 1.2e-7 s, each retry 8 times the last). A failed run.
             return out
         capacity *= 8
 

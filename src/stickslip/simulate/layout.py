@@ -87,7 +87,8 @@ STATUS_MESSAGES = {
     OK: "The solver successfully reached the end of the integration interval.",
     MAX_STEPS: "Maximum number of steps reached.",
     STEP_TOO_SMALL: "Required step size is less than spacing between numbers.",
-    SWITCH_CAPACITY: "Mode-switch buffer full (internal; retried with a larger buffer).",
+    SWITCH_CAPACITY: "Mode-switch buffer full: the modes chatter (switches pile up towards one "
+                     "instant).",
 }
 STOP_END, STOP_SWITCH, STOP_SECTION = 0, 1, 2
 STOP_NAMES = {STOP_END: "t_end", STOP_SWITCH: "switch", STOP_SECTION: "section"}
