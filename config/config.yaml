@@ -48,6 +48,7 @@ discrepancy:
   folds: 6                  # cross-validation folds over runs
   alpha: 0.001              # significance level of each held-out test (Wilcoxon, one-sided)
   min_gain: 0.01            # [-] smallest median relative held-out gain that counts
+  curve: true               # test a flexible friction curve first (shape before physics)
   max_causes: 2             # most causes named per condition
   sweep_step: 0.1           # [V] voltage step of the extended model's diagram (simulated sweeps)
 

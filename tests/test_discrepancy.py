@@ -2,9 +2,11 @@
 an effect outside the candidates must not get a wrong name.
 
 Each dataset is small (20 runs) and made with one effect at a strength drawn from a range that
-changes the diagram noticeably, and a random seed. The draws come from one generator seeded by
+changes the diagram noticeably, a random seed and one of two protocols (:data:`PROTOCOLS`: the
+shipped one, and one direction only with other encoders, sampling and no ``started_at``),
+dealt so that every session tests both. The draws come from one generator seeded by
 ``STICKSLIP_TEST_SEED`` (default 2026, so CI is reproducible; set it to another integer to draw
-new data); the seed and strength are in every failure message.
+new data); the seed, strength and protocol are in every failure message.
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ RANGES = {
     "thermal_drift": (0.015, 0.04),
     "string_damping": (0.002, 0.008),
     "motor_lag": (0.05, 0.2),
+    # a friction curve outside eq. (4)'s form: drag 2-10 % of T_sl at 5 rad/s
+    "quadratic_drag": (0.02 * NOMINAL.T_sl / 25, 0.1 * NOMINAL.T_sl / 25),
 }
 
 #: 20 runs: the tests are over runs (held-out runs are the units), so fewer but longer runs
@@ -51,26 +55,47 @@ INFO = ConditionInfo(id="T", normal_force_N=20.5, temperature_C=(25.0, 30.0),
                      lubricant="ondina oil 68", known={"k_m": NOMINAL.k_m}, notes="")
 
 
-def draw(effect: str) -> tuple[float, int]:
+#: The protocols the hidden effects are tested in: ``A`` the shipped one (both directions,
+#: 2000 counts/rev, 200 Hz, ``started_at``); ``B`` one direction only, 1024 counts/rev, 250 Hz,
+#: no ``started_at`` (the upper disc's asymmetry then held, as the identification marks it).
+PROTOCOLS: dict[str, tuple[rig.Protocol, rig.Sensing]] = {
+    "A": (SMALL, rig.Sensing()),
+    "B": (dataclasses.replace(SMALL, negative_staircase=False, constant_u=(0.8, 2.0, 3.0)),
+          rig.Sensing(counts_per_rev_upper=1024, counts_per_rev_lower=1024,
+                      sample_rate_Hz=250.0, log_started_at=False)),
+}
+#: Held in protocol B's fits (what its runs cannot determine).
+HELD_ONE_DIRECTION = {"dT_su": 0.0, "db_u": 0.0}
+
+
+def draw(effect: str) -> tuple[float, int, str]:
+    """Strength, rig seed and protocol of an effect's dataset: the protocols dealt over the
+    effects at random, half each, so that a session tests both."""
     rng = np.random.default_rng([SESSION_SEED, zlib.crc32(effect.encode())])
     lo, hi = RANGES.get(effect, (0.0, 0.0))
-    return float(rng.uniform(lo, hi)), int(rng.integers(0, 2**31))
+    strength, seed = float(rng.uniform(lo, hi)), int(rng.integers(0, 2**31))
+    order = sorted(RANGES) + ["none"]
+    dealt = np.random.default_rng(SESSION_SEED).permutation(len(order))
+    protocol = "AB"[int(dealt[order.index(effect)]) % 2] if effect in order else "A"
+    return strength, seed, protocol
 
 
 @functools.cache
-def condition_with(effect: str, strength: float, seed: int) -> Condition:
+def condition_with(effect: str, strength: float, seed: int, protocol: str = "A") -> Condition:
+    proto, sensing = PROTOCOLS[protocol]
     spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect(effect, strength))
-    runs = rig.record_condition(spec, rig.Sensing(), SMALL, seed)
+    runs = rig.record_condition(spec, sensing, proto, seed)
     return Condition(INFO, tuple(r.run for r in runs))
 
 
 @functools.cache
 def verdict_of(effect: str) -> tuple[list[str], D.Diagnosis, str]:
-    strength, seed = draw(effect)
-    obs = D.observations(condition_with(effect, strength, seed), NOMINAL.k_m)
+    strength, seed, protocol = draw(effect)
+    obs = D.observations(condition_with(effect, strength, seed, protocol), NOMINAL.k_m)
     # The shape start is deliberately off: the diagnosis must not need the truth.
-    d = D.diagnose(obs, {"omega_sl": 1.0, "delta_sl": 1.5})
-    where = (f"{effect} strength {strength:.4g}, rig seed {seed} "
+    d = D.diagnose(obs, {"omega_sl": 1.0, "delta_sl": 1.5},
+                   held=HELD_ONE_DIRECTION if protocol == "B" else None)
+    where = (f"{effect} strength {strength:.4g}, rig seed {seed}, protocol {protocol} "
              f"(STICKSLIP_TEST_SEED={SESSION_SEED})")
     return d.verdict, d, where
 
@@ -102,7 +127,7 @@ def test_effect_outside_the_candidates_gets_no_wrong_name():
 def test_fitted_extension_recovers_the_truth(effect, key, truth):
     """The named cause's parameter matches the rig's within 4 standard errors or 10 %."""
     _, d, where = verdict_of(effect)
-    strength, _ = draw(effect)
+    strength = draw(effect)[0]
     p = D.extension_parameters(d.extended)[effect]
     err = abs(p[key] - truth(strength))
     assert err < max(4 * p[key + "_se"], 0.1 * truth(strength)), (where, p)
@@ -112,9 +137,10 @@ def test_gain_is_measured_on_the_diagram():
     """With memory hidden, the extended model reproduces the simulated experiment better than
     the nominal one, and the documents say so."""
     cond = condition_with("frictional_memory", *draw("frictional_memory"))
+    held = HELD_ONE_DIRECTION if draw("frictional_memory")[2] == "B" else None
     measured = X.analyse_condition(cond)
     result = D.analyse(cond, NOMINAL, measured.table, measured.summary, None,
-                       D.DiscrepancySettings(sweep_step=0.25))
+                       D.DiscrepancySettings(sweep_step=0.25), held=held)
     doc = result.document
     assert doc["verdict"] == ["frictional_memory"]
     before, after = doc["diagram_errors"]["before"], doc["diagram_errors"]["after"]
@@ -127,6 +153,61 @@ def test_gain_is_measured_on_the_diagram():
     assert (table.kind == "stick_slip").any() and (table.kind == "equilibrium").any()
     assert doc["extended_diagram"]["E"]["u_c"] is not None
     assert "frictional memory" in doc["summary"]
+
+
+def test_protocols_are_both_tested():
+    assert {draw(e)[2] for e in D.CANDIDATES + ("none",)} == {"A", "B"}
+
+
+def test_a_friction_curve_outside_eq4_is_refined_not_named():
+    """Quadratic drag, no missing cause: the flexible curve refines the nominal model (shape
+    before physics), and neither a cause nor `unexplained` is said."""
+    verdict, d, where = verdict_of("quadratic_drag")
+    tests = [(t.candidate, t.base, round(t.gain, 4), t.p_value) for t in d.tests]
+    assert d.curve_refined, f"{where}: tests {tests}"
+    assert verdict == ["none"], f"{where}: verdict {verdict}; tests {tests}"
+
+
+def test_eq4_data_need_no_curve():
+    for effect in ("none", "frictional_memory", "dwell_stiction"):
+        _, d, where = verdict_of(effect)
+        assert not d.curve_refined, (where, d.curve_test.gain, d.curve_test.p_value)
+
+
+def test_breakaway_time_recovers_a_cubic_start():
+    """A disc that starts as c (t - t_b)^3 after a stick, read by an encoder: the first count
+    shows ~0.1 s after the break-away; the back-extrapolated time is within one sample
+    interval of it with c known (as pooled over a condition), within half that delay with c
+    fitted too."""
+    from stickslip.discrepancy.observations import breakaway_time
+    from stickslip.signals import quantise
+
+    rng = np.random.default_rng(SESSION_SEED)
+    step, dt = 2 * np.pi / 2000, 1 / 200
+    t = np.arange(0.0, 3.0, dt)
+    for _ in range(20):
+        t_b, c = rng.uniform(1.0, 1.5), rng.uniform(0.2, 2.0)
+        theta = 0.5 + np.where(t > t_b, c * np.clip(t - t_b, 0, None) ** 3, 0.0)
+        q = quantise(theta, step, rng.uniform())
+        s1 = int(np.flatnonzero(q != q[0])[0])
+        delay = t[s1] - t_b
+        ib, est, stopped, c_fit = breakaway_time(t, q, 0, s1, step)
+        assert ib == s1 - 1 and stopped == 0.0
+        assert abs(est - t_b) < 0.5 * delay, (t_b, c, est, delay)
+        _, est, _, _ = breakaway_time(t, q, 0, s1, step, c)
+        assert abs(est - t_b) < dt, (t_b, c, est, delay)
+
+
+def test_breakaway_torque_is_read_without_the_encoder_delay():
+    """Without an effect every break-away happens at T_sl: the torque read at the
+    back-extrapolated time has no offset and does not grow with omega_u (read at the first
+    count it would overshoot by a few % of T_sl, more the faster the string winds)."""
+    _, d, where = verdict_of("none")
+    bk = d.fitter.obs.breakaway
+    torque = -NOMINAL.k_theta * bk.fixed["k_theta"]
+    omega_u = np.abs(bk.fixed["nu"])
+    assert abs(float(np.median(torque)) - NOMINAL.T_sl) < 0.005 * NOMINAL.T_sl, where
+    assert abs(np.corrcoef(torque, omega_u)[0, 1]) < 0.5, where
 
 
 def test_lag_filter_matches_the_first_order_response():
@@ -188,7 +269,7 @@ UNDETERMINED = {n: {"value": 0.0, "unit": "N m" if n == "dT_su" else "N m s/rad"
 
 @functools.cache
 def flat_verdict() -> tuple[D.Diagnosis, str]:
-    _, seed = draw("flat")
+    seed = draw("flat")[1]
     spec = rig.ConditionSpec(INFO, FLAT, rig.Effect("none", 0.0))
     cond = Condition(INFO, tuple(r.run for r in rig.record_condition(spec, rig.Sensing(), SMALL,
                                                                       seed)))
@@ -215,7 +296,7 @@ def one_direction(tmp_path_factory):
     identification marks them in params.json, analysed with the simulator replaced by a
     recorder of the models it is handed (the measured experiment stands in for their
     simulations); the result, the models handed, where, and the condition."""
-    strength, seed = draw("frictional_memory")
+    strength, seed, _ = draw("frictional_memory")
     spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect("frictional_memory", strength))
     cond = Condition(INFO, tuple(r.run for r in rig.record_condition(
         spec, rig.Sensing(), ONE_DIRECTION, seed)))

@@ -107,7 +107,8 @@ def test_round_trip_through_the_loader(tmp_path):
 def test_every_effect_changes_the_recorded_motion(name):
     base = _record()
     strength = {"position_friction": 0.2, "frictional_memory": 0.2, "dwell_stiction": 0.3,
-                "thermal_drift": 0.05, "string_damping": 0.02, "motor_lag": 0.1}[name]
+                "thermal_drift": 0.05, "string_damping": 0.02, "motor_lag": 0.1,
+                "quadratic_drag": 0.005}[name]
     hidden = _record(Effect(name, strength))
     diffs = [np.abs(x.run.theta_l - y.run.theta_l).max() for x, y in zip(base, hidden,
                                                                          strict=True)]

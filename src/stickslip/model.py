@@ -186,16 +186,19 @@ class ExtendedStribeck:
                                       oil); viscosity mu ~ exp(-beta dTheta) scales b_l by
                                       exp(-beta dTheta) and omega_sl by exp(+beta dTheta)
                                       (thinner oil: full-film lubrication at higher speed)
+        drag (quadratic_drag):        + b_q omega |omega|, a friction curve outside eq. (4)'s
+                                      form (the oil's hydrodynamic drag)
 
     Slip torque (direction ``s``)::
 
         T = g [ s (T_cl + (T_sl + z_d - T_cl) exp(-|v/omega_sl'|^delta_sl)) ] + b_l' omega
+            + b_q omega |omega|
 
     and the static interval is ``g (T_cl + (T_sl + z_d - T_cl) exp(-|v_f/omega_sl'|^delta_sl))``
     on either side, which equals the slip torque at ``omega = 0``. Units: torques [N m],
     ``omega_sl`` [rad/s], ``b_l`` [N m s/rad], ``ripple`` [-], ``ripple_phase`` [rad],
     ``ripple_order`` [1/rev], times [s], ``thermal_beta`` [1/K], ``thermal_C`` [J/K],
-    ``thermal_h`` [W/K].
+    ``thermal_h`` [W/K], ``b_q`` [N m s^2/rad^2].
     """
 
     T_sl: float
@@ -213,13 +216,14 @@ class ExtendedStribeck:
     thermal_beta: float = 0.0
     thermal_C: float = 1.0
     thermal_h: float = 0.0
+    b_q: float = 0.0
     n_states: ClassVar[int] = 3
     kernel_kind: ClassVar[int] = KIND_EXTENDED_STRIBECK
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.ripple < 1.0:
             raise ValueError(f"ripple must be in [0, 1), got {self.ripple}")
-        for key in ("memory_tau", "dwell_gain", "thermal_beta", "thermal_h"):
+        for key in ("memory_tau", "dwell_gain", "thermal_beta", "thermal_h", "b_q"):
             if getattr(self, key) < 0.0:
                 raise ValueError(f"{key} must be >= 0, got {getattr(self, key)}")
         for key in ("dwell_tau", "dwell_reset_tau", "thermal_C", "omega_sl", "delta_sl"):
@@ -238,14 +242,14 @@ class ExtendedStribeck:
 
     def T_c(self, omega: ArrayLike) -> FloatArray:
         """The velocity dependency with all states at rest (no ripple phase, no memory)."""
-        return StribeckViscous(self.T_sl, self.T_cl, self.omega_sl, self.delta_sl, self.b_l).T_c(
-            omega
-        )
+        w = np.asarray(omega, dtype=float)
+        return (StribeckViscous(self.T_sl, self.T_cl, self.omega_sl, self.delta_sl,
+                                self.b_l).T_c(w) + self.b_q * w**2)
 
     def dT_c(self, omega: ArrayLike) -> FloatArray:
-        return StribeckViscous(self.T_sl, self.T_cl, self.omega_sl, self.delta_sl, self.b_l).dT_c(
-            omega
-        )
+        w = np.asarray(omega, dtype=float)
+        return (StribeckViscous(self.T_sl, self.T_cl, self.omega_sl, self.delta_sl,
+                                self.b_l).dT_c(w) + 2.0 * self.b_q * np.abs(w))
 
     def slip_torque(self, omega: ArrayLike, direction: int, theta: float = 0.0,
                     z: ArrayLike | None = None) -> FloatArray:
@@ -253,7 +257,8 @@ class ExtendedStribeck:
         w = np.asarray(omega, dtype=float)
         v = v_f if self.memory_tau > 0.0 else w
         decay = stribeck_decay(v, w_s, self.delta_sl)
-        return g * direction * (self.T_cl + (self.T_sl + z_d - self.T_cl) * decay) + b * w
+        return (g * direction * (self.T_cl + (self.T_sl + z_d - self.T_cl) * decay) + b * w
+                + self.b_q * w * np.abs(w))
 
     def static_limits(self, theta: float = 0.0, z: ArrayLike | None = None) -> tuple[float, float]:
         v_f, z_d, g, _, w_s = self._parts(theta, z)

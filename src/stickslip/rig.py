@@ -36,6 +36,9 @@ It is the model of :mod:`stickslip.simulate` plus what a real laboratory adds:
     ``motor_lag``          the motor torque follows the voltage with a first-order lag of time
                            constant ``strength`` [s] (armature inductance, amplifier bandwidth):
                            an effect outside the candidates of :mod:`stickslip.discrepancy`
+    ``quadratic_drag``     a drag torque ``strength omega_l |omega_l|`` on the lower disc
+                           [N m s^2/rad^2]: not a missing cause but a friction curve outside
+                           eq. (4)'s form, which the diagnosis must refine, not name
     The equations are those of :class:`stickslip.model.ExtendedStribeck`; each effect is declared
     once, with its parameters and its form here, in :mod:`stickslip.effects`.
 

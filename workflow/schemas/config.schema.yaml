@@ -208,6 +208,8 @@ properties:
               description: "significance level of each held-out test"}
       min_gain: {type: number, minimum: 0, default: 0.01,
                  description: "smallest median relative held-out gain that counts"}
+      curve: {type: boolean, default: true,
+              description: "test a flexible friction curve of the lower disc first (shape before physics)"}
       max_causes: {type: integer, minimum: 1, default: 2, description: "most causes named"}
       generic: {type: boolean, default: true, description: "test for unexplained structure"}
       simulate: {type: boolean, default: true,

@@ -9,10 +9,13 @@ Three blocks of equations, built from every run of a condition (:class:`Observat
             (as in :mod:`stickslip.identify`, stage 1; ``k_m`` known carries the scale);
 ``lower``   the same for the lower disc;
 ``breakaway`` one row per measured break-away of the lower disc: the friction torque at the
-            last sample of the stick phase, ``-s k_theta alpha``, against the static level.
-            An encoder sees the break-away only once the disc has moved a count, while the string
-            winds on at ``omega_u``; a nuisance term ``nu s omega_u`` absorbs that wind-up (and
-            string damping at rest), and the level has one value per direction.
+            break-away, ``-s k_theta alpha(t_b)``, against the static level (one value per
+            direction). An encoder shows the break-away only once the disc has moved a count,
+            while the string winds on at ``omega_u``: read there, the torque would overshoot
+            by an amount that grows with ``omega_u`` and so correlates with the stick time.
+            The break-away time ``t_b`` is back-extrapolated from the first counts after it
+            (the disc starts as ``c (t - t_b)^3``: :func:`observations.breakaway_time`); a
+            nuisance term ``nu s omega_u`` takes string damping at rest.
 
 The **nominal model** is eqs. (1)-(4) refitted in these equations (all of ``J_u, k_theta,
 T_su, dT_su, b_u, db_u, J_A, T_cl, T_sl, b_l`` linear, ``omega_sl, delta_sl`` by variable

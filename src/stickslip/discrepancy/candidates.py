@@ -27,10 +27,13 @@ FloatArray = npt.NDArray[np.float64]
 #: The candidate causes (:func:`stickslip.effects.candidates`), in the order they are reported.
 CANDIDATES: tuple[str, ...] = tuple(e.name for e in candidates())
 NONE, UNEXPLAINED = "none", "unexplained"
+#: The nominal model's own refinement, tested before any cause: a flexible friction curve of
+#: the lower disc (:attr:`Observations.curve_basis`). Not a cause: a misfit of eq. (4)'s form.
+CURVE = "curve"
 #: The blocks of equations in which each extension acts: its held-out gain is measured there
 #: (a few hundred break-aways would drown among thousands of windows otherwise).
 ACTS_IN: dict[str, tuple[str, ...]] = {**{e.name: e.acts_in for e in candidates()},
-                                       "generic": BLOCKS}
+                                       CURVE: ("lower",), "generic": BLOCKS}
 
 #: What each candidate's extension parameters mean, and their units.
 EXTENSION_UNITS: dict[str, dict[str, str]] = {e.name: dict(e.extension_units)
@@ -85,7 +88,10 @@ class Model:
 
     def with_(self, ext: str) -> Model:
         return Model(tuple(sorted(set(self.extensions) | {ext},
-                                  key=lambda e: (CANDIDATES + ("generic",)).index(e))))
+                                  key=lambda e: ((CURVE,) + CANDIDATES + ("generic",)).index(e))))
+
+    def without(self, ext: str) -> Model:
+        return Model(tuple(e for e in self.extensions if e != ext))
 
 
 class ReferenceFriction:
@@ -125,6 +131,9 @@ def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: Refere
     at_break = stribeck_decay(v_lag[obs.breakaway_sample], om, de) - 1.0
     cols["breakaway"]["T_sl"] = at_break
     cols["breakaway"]["T_cl"] = -at_break
+    if CURVE in ext:
+        for name, column in obs.curve_basis.items():
+            cols["lower"][name] = lo.direction * lo.integral(column)
     for effect in effects:
         effect.add_columns(cols, obs, nl, ref)
     if "generic" in ext:

@@ -23,6 +23,7 @@ from ..results import (
 )
 from .candidates import (
     CANDIDATES,
+    CURVE,
     DESCRIPTIONS,
     EXTENSION_UNITS,
     NONE,
@@ -34,7 +35,7 @@ from .candidates import (
 from .evidence import write_figure_data
 from .fitting import NUISANCE_UNITS, PAPER_PARAMETERS, Fit, Fitter
 from .gain import SimulationModel, diagram_errors, simulated_experiment, sweep_diagram, valid_model
-from .observations import BLOCKS, observations
+from .observations import BLOCKS, curve_terms, observations
 from .selection import Diagnosis, diagnose, held_entries, undetermined_parameters
 from .settings import DiscrepancySettings
 
@@ -81,18 +82,16 @@ def _percent(x: float | None) -> str:
 
 def _sentence(verdict: list[str], d: Diagnosis, ext: Mapping[str, Mapping[str, float]],
               before: Mapping[str, Any] | None, after: Mapping[str, Any] | None) -> str:
-    first = {t.candidate: t for t in d.tests if t.base == "nominal"}
+    first = {t.candidate: t for t in d.first_round}
     if verdict == [NONE]:
-        best = max((t for t in first.values() if t.candidate != "generic"),
-                   key=lambda t: t.gain, default=None)
+        best = max(first.values(), key=lambda t: t.gain, default=None)
         tail = (f" (largest: {best.candidate}, held-out gain {_percent(best.gain)}, p = "
                 f"{best.p_value:.2g})" if best else "")
         text = ("The nominal model is adequate: no candidate cause gives a significant "
                 f"held-out gain{tail}, and no structure remains in the residuals.")
         st = d.settings
         for t in first.values():  # real but too small to matter: say so, do not name it
-            if t.candidate != "generic" and t.p_value < st.alpha and t.signature \
-                    and t.gain <= st.min_gain:
+            if t.p_value < st.alpha and t.signature and t.gain <= st.min_gain:
                 note = f" ({t.signature_note})" if t.signature_note else ""
                 text += (f" The {t.candidate} term is detectable at p < {st.alpha:g}{note}, "
                          f"but its gain of {_percent(t.gain)} is below the "
@@ -116,19 +115,100 @@ def _sentence(verdict: list[str], d: Diagnosis, ext: Mapping[str, Mapping[str, f
             "equation error by " + " and ".join(_percent(t.gain) for t in gains)
             + " (median over runs).")
     if before and after:
-        clauses = []
-        b, a = before.get("no_vibration_above", {}), after.get("no_vibration_above", {})
-        if b.get("error") is not None and a.get("error") is not None:
-            clauses.append(f"the simulated vibration-free boundary moves from {b['error']:+.2f} V"
-                           f" to {a['error']:+.2f} V off the measured one")
-        if before.get("rms_omega_max") is not None and after.get("rms_omega_max") is not None:
-            clauses.append(f"the RMS error of omega_max falls from {before['rms_omega_max']:.2f}"
-                           f" to {after['rms_omega_max']:.2f} rad/s")
+        clauses = [c for c in (_boundary_clause(before, after), _amplitude_clause(before, after))
+                   if c]
         if clauses:
-            text += " In the simulated experiment, " + "; ".join(clauses) + "."
+            text += " " + " ".join(clauses)
     if d.residual_structure:
         text += " Some structure remains that the named causes do not remove."
     return text
+
+
+def _volts(x: float | None) -> str:
+    return "none" if x is None else f"{x:.2f} V"
+
+
+def _bracket_text(lo: float | None, hi: float | None) -> str:
+    lo_text = "-inf" if lo is None else f"{lo:.2f}"
+    hi_text = "inf" if hi is None else f"{hi:.2f}"
+    return f"({lo_text}, {hi_text}] V"
+
+
+def _boundary_clause(before: Mapping[str, Any], after: Mapping[str, Any]) -> str | None:
+    """Fold E before and after against the measured bracket of the vibration-free boundary,
+    in plain words; without E, the simulated experiments' boundaries against the measured
+    one."""
+    b_E, a_E = before.get("E") or {}, after.get("E") or {}
+    if b_E.get("model") is not None and a_E.get("model") is not None:
+        lo, hi = (a_E.get("measured_bracket") or [None, None])[:2]
+        if lo is None and hi is None:
+            return (f"Fold E moves from {_volts(b_E['model'])} (identified model) to "
+                    f"{_volts(a_E['model'])} (extended model); the measurements do not bracket "
+                    "the vibration-free boundary.")
+
+        def where(err: float | None) -> str:
+            if err is None:
+                return "cannot be placed"
+            if err == 0.0:
+                return "lies inside it"
+            return f"lies {abs(err):.2f} V {'above' if err > 0 else 'below'} it"
+
+        same = where(b_E.get("error")) == where(a_E.get("error"))
+        return (f"Fold E, where stick-slip ends, is at {_volts(b_E['model'])} in the identified "
+                f"model and at {_volts(a_E['model'])} in the extended one; the measured "
+                f"vibration-free boundary is in {_bracket_text(lo, hi)}: the extended model's E "
+                f"{where(a_E.get('error'))}"
+                + (", as the identified model's did." if same
+                   else f", the identified model's {where(b_E.get('error'))}."))
+    b, a = before.get("no_vibration_above") or {}, after.get("no_vibration_above") or {}
+    if b.get("error") is None or a.get("error") is None:
+        return None
+    if b["model"] == a["model"]:
+        return (f"In the simulated experiment the vibration-free boundary stays at "
+                f"{_volts(a['model'])} (measured: {_volts(a['measured'])}).")
+    return (f"In the simulated experiment the vibration-free boundary moves from "
+            f"{_volts(b['model'])} (identified model) to {_volts(a['model'])} (extended model); "
+            f"measured: {_volts(a['measured'])}.")
+
+
+def _amplitude_clause(before: Mapping[str, Any], after: Mapping[str, Any]) -> str | None:
+    b, a = before.get("rms_omega_max"), after.get("rms_omega_max")
+    if b is None or a is None:
+        return None
+    verb = "falls" if a < b else ("rises" if a > b else "stays")
+    return (f"The RMS error of omega_max over the steady-state runs {verb} from {b:.2f} to "
+            f"{a:.2f} rad/s." if verb != "stays" else
+            f"The RMS error of omega_max over the steady-state runs stays at {a:.2f} rad/s.")
+
+
+def _curve_document(d: Diagnosis, settings: DiscrepancySettings) -> dict[str, Any]:
+    """The flexible friction curve's test: whether it ran, whether it refines the nominal
+    model, its statistics, and the fitted correction to eq. (4) [N m] at its knots
+    [rad/s]."""
+    t = d.curve_test
+    if t is None:
+        return {"tested": False, "refined": False}
+    knots = d.fitter.obs.curve_knots
+    terms = curve_terms(knots, knots)
+    correction = sum((t.fit.physical.get(n, 0.0) * col for n, col in terms.items()),
+                     np.zeros(knots.size))
+    return {"tested": True, "refined": d.curve_refined,
+            **t.to_dict(settings.alpha, settings.min_gain),
+            "knots": [float(k) for k in knots], "knots_unit": "rad/s",
+            "correction_at_knots": [float(c) for c in correction], "correction_unit": "N m"}
+
+
+def _curve_sentence(d: Diagnosis) -> str:
+    """What the flexible friction curve's test found, in plain words ('' when not run)."""
+    t = d.curve_test
+    if t is None:
+        return ""
+    if d.curve_refined:
+        return (f"The shape of the friction curve (eq. 4) misfits: a flexible curve in |omega_l| "
+                f"cuts the held-out error of the lower disc's equation by {_percent(t.gain)} "
+                f"(p = {t.p_value:.2g}); it refines the nominal model, and the causes are tested "
+                "against it. ")
+    return ""
 
 
 def analyse(condition: Condition, identified: Parameters, experiment_table: pd.DataFrame,
@@ -162,6 +242,7 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
         "identifiability": dict(fitter.identifiability),
         "nominal_refit": _fitted(fitter, d.nominal),
         "extended_fit": _fitted(fitter, d.extended),
+        "friction_curve": _curve_document(d, settings),
         "equations": {b: int(getattr(obs, b).size) for b in BLOCKS},
         "runs": obs.n_runs,
         "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
@@ -185,9 +266,14 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
                                 experiment_summary, E_identified)
         simulated["before"] = sim_before
         runs["before"] = {"simulated": True, "model": "identified (params.json)"}
-        extended, why = (valid_model(fitter, d.extended, identified, steady) if d.causes
+        sim_fit = simulated_fit(fitter, d.extended)
+        extended, why = (valid_model(fitter, sim_fit, identified, steady) if d.causes
                          else (None, "no cause named: the nominal model stands"))
-        runs["after"] = {"simulated": extended is not None, "model": d.extended.model.name}
+        runs["after"] = {"simulated": extended is not None, "model": sim_fit.model.name}
+        if sim_fit is not d.extended and d.causes:
+            runs["after"]["note"] = ("the flexible friction curve is not simulated (the "
+                                     "simulator's laws take eq. 4's form): eq. 4 refitted with "
+                                     "the named causes")
         if extended is None:
             runs["after"]["reason"] = why
         else:
@@ -206,7 +292,7 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
                              "before_model": "identified (params.json)",
                              "after_model": ("extended: " + d.extended.model.name)
                              if after is not None else None}
-    doc["summary"] = _sentence(d.verdict, d, ext, before, after)
+    doc["summary"] = _curve_sentence(d) + _sentence(d.verdict, d, ext, before, after)
     skipped = runs.get("after", {})
     if d.causes and settings.simulate and steady and not skipped.get("simulated"):
         doc["summary"] += f" The extended model was not simulated: {skipped.get('reason')}."
@@ -215,6 +301,15 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
         doc["summary"] += (" Held at their identified values, as these data do not determine "
                            "them: " + ", ".join(design_held) + ".")
     return ConditionDiscrepancy(doc, d, extended_table, simulated)
+
+
+def simulated_fit(fitter: Fitter, fit: Fit) -> Fit:
+    """The fit whose model the simulator runs: ``fit`` itself, or, when it has the flexible
+    friction curve, which the kernel's laws cannot take, the same model refitted without it
+    (eq. 4's shape with the named causes)."""
+    if CURVE not in fit.model.extensions:
+        return fit
+    return fitter.fit(fit.model.without(CURVE), nl0=fit.nl)
 
 
 def _residuals_by_run(d: Diagnosis, condition: Condition) -> list[dict[str, Any]]:
@@ -254,7 +349,8 @@ def _held_out_prediction(fitter: Fitter, d: Diagnosis, condition: Condition,
     for key, model in (("nominal", Model()), ("extended", d.extended.model)):
         if key == "extended" and not d.causes:
             break
-        fit = fitter.fit(model, ident, nl0=d.extended.nl if key == "extended" else d.nominal.nl)
+        fit = fitter.fit(model.without(CURVE), ident,
+                         nl0=d.extended.nl if key == "extended" else d.nominal.nl)
         sim_model, why = valid_model(fitter, fit, identified, steady)
         if runs is not None:
             runs[f"held_out_{key}"] = {"simulated": sim_model is not None, "model": model.name}

@@ -16,7 +16,6 @@ import pandas as pd
 from ..experiment import analyse_run
 from ..logs import Condition
 from ..results import VIBRATING
-from .candidates import CANDIDATES
 from .fitting import Fit, Fitter
 
 if TYPE_CHECKING:
@@ -78,7 +77,7 @@ def evidence_table(result: ConditionDiscrepancy) -> pd.DataFrame:
     named (or strongest) candidate predict them."""
     d = result.diagnosis
     f, obs = d.fitter, d.fitter.obs
-    first = [t for t in d.tests if t.base == "nominal" and t.candidate in CANDIDATES]
+    first = d.first_round
     name = d.causes[0] if d.causes else max(first, key=lambda t: t.gain).candidate
     cand = next(t for t in first if t.candidate == name).fit
     v = f.values(d.nominal)
@@ -102,8 +101,8 @@ def evidence_table(result: ConditionDiscrepancy) -> pd.DataFrame:
         parts.append(pd.DataFrame({
             "block": "breakaway", "stick_time": obs.stick_time, "breakaway_torque": T_b,
             "nominal": T_b + d.nominal.residuals["breakaway"] / w,
-            "candidate": T_b + (cand.residuals["breakaway"] - d.nominal.residuals["breakaway"])
-            / w}))
+            "candidate": T_b + (cand.residuals["breakaway"]
+                                - d.reference.residuals["breakaway"]) / w}))
     table = pd.concat(parts, ignore_index=True)
     table["evidence_for"] = name
     return table.reindex(columns=list(EVIDENCE_COLUMNS))

@@ -44,12 +44,11 @@ PAPER_PARAMETERS: tuple[str, ...] = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "
 UPPER_COEFFICIENTS: tuple[str, ...] = ("J_u", "k_theta", "T_su", "dT_su", "b_u", "db_u")
 _BOTH_EQUATIONS = tuple(n for e in candidates() for n in e.own_units)
 #: Nuisance coefficients of the break-away equations, and their units.
-NUISANCE_UNITS: dict[str, str] = {"T_static+": "N m", "T_static-": "N m", "nu": "N m s/rad",
-                                  "nu_delay": "N m (s/rad)^(2/3)"}
+NUISANCE_UNITS: dict[str, str] = {"T_static+": "N m", "T_static-": "N m", "nu": "N m s/rad"}
 #: Which coefficient an undetermined direction of the design is removed by, first choice first
 #: (among those that take part in it): the upper disc's asymmetries (symmetric friction is the
 #: default), then the break-away nuisances (0); any other, the one with the largest share.
-_HOLD_FIRST = ("dT_su", "db_u", "T_static-", "T_static+", "nu_delay", "nu")
+_HOLD_FIRST = ("dT_su", "db_u", "T_static-", "T_static+", "nu")
 #: A direction of the column-scaled weighted design is undetermined when its singular value is
 #: below this fraction of the largest (identical columns give ~1e-16; noise alone never comes
 #: near: the smallest of data in both directions are ~1e-2).

@@ -3,6 +3,7 @@ windows and the break-away equations, from every run (:func:`observations`)."""
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from collections.abc import Sequence
@@ -11,11 +12,12 @@ from datetime import datetime
 
 import numpy as np
 import numpy.typing as npt
+from scipy.optimize import least_squares
 from scipy.signal import lfilter
 
 from ..identify import Prepared, prepare_run
 from ..logs import Condition, Run
-from ..signals import intervals
+from ..signals import angle_step, intervals
 from ..weakform import run_windows, window_length
 from .settings import DiscrepancySettings
 
@@ -26,6 +28,9 @@ FloatArray = npt.NDArray[np.float64]
 #: The blocks of equations (:mod:`stickslip.discrepancy`): the upper and the lower disc's
 #: equations of motion in slip windows, and one equation per break-away.
 BLOCKS: tuple[str, ...] = ("upper", "lower", "breakaway")
+#: Interior knots of the flexible friction curve (:attr:`Observations.curve_knots`): this many
+#: quantiles of the slip speeds and as many evenly spaced.
+CURVE_KNOTS = 5
 
 
 def _start_times(runs: Sequence[Run]) -> FloatArray:
@@ -36,6 +41,88 @@ def _start_times(runs: Sequence[Run]) -> FloatArray:
         return np.array([(t - t0[0]).total_seconds() for t in t0])
     ends = np.cumsum([float(r.t[-1] - r.t[0]) for r in runs])
     return np.concatenate([[0.0], ends[:-1]])
+
+
+def curve_terms(speed: FloatArray, knots: FloatArray) -> dict[str, FloatArray]:
+    """The flexible friction curve's terms (the ``curve`` refinement of
+    :mod:`stickslip.discrepancy.candidates`) at the speeds ``speed = |omega_l|`` [rad/s]: a
+    cubic regression spline on ``knots`` in ``x = speed / knots[-1]``, without its constant and
+    linear part, which eq. (4)'s own ``T_cl`` and ``b_l`` carry: ``x^2``, ``x^3`` and
+    ``(x - k)^3_+`` per interior knot ``k``. Empty with fewer than two knots."""
+    if knots.size < 2 or knots[-1] <= 0:
+        return {}
+    x = speed / knots[-1]
+    out = {"curve_2": x**2, "curve_3": x**3}
+    for i, k in enumerate(knots[1:-1] / knots[-1], start=1):
+        out[f"curve_k{i}"] = np.maximum(x - k, 0.0) ** 3
+    return out
+
+
+#: Break-away timing (:func:`breakaway_time`): the counts after a break-away that time it, the
+#: fewest that will do, and the longest span after it they are taken from [s].
+BREAKAWAY_COUNTS, BREAKAWAY_MIN_COUNTS, BREAKAWAY_SPAN_S = 6, 3, 0.6
+#: The cubic's coefficient is pooled (:func:`observations`) over the break-aways where the
+#: string winds at more than this [rad/s], when there are at least this many.
+BREAKAWAY_MIN_WINDING, BREAKAWAY_MIN_POOL = 0.05, 5
+
+
+def breakaway_time(t: FloatArray, theta_l: FloatArray, s0: int, s1: int, step: float | None,
+                   c: float | None = None) -> tuple[int, float, float, float] | None:
+    """When the lower disc broke away after the stick phase ``[s0, s1)`` of a run: ``(ib,
+    t_b, t_stop, c)``, the last sample at the stick's count, the break-away time and when the
+    stick began [s], and the start's cubic coefficient [rad/s^3]; None when it cannot be
+    timed.
+
+    An encoder shows a break-away only once the disc has moved a count, a delay that grows as
+    the string winds more slowly (~ omega_u^(-1/3)) and varies with where in its count the
+    disc stopped; read at the last sample at rest, the break-away torque overshoots by up to
+    ``k_theta omega_u`` times that delay, a few percent of ``T_sl`` that would correlate with
+    the stick time. Just after break-away the net torque grows as the string winds on
+    (``k_theta omega_u (t - t_b)``; the Stribeck drop is still nil), so the disc moves as
+    ``c (t - t_b)^3`` with ``c = k_theta |omega_u| / (6 J_A)``: the times at which it crosses
+    its first :data:`BREAKAWAY_COUNTS` count edges (each the middle of the sample interval that
+    shows it), ``t_n = t_b + ((d + n - 1) step / c)^(1/3)`` with ``d`` in ``[0, 1]`` the
+    distance to the first edge in counts, give ``t_b`` by least squares, and ``c`` too unless
+    given (:func:`observations` pools it over the break-aways). Without an encoder step (a
+    continuous reading, ``step`` None) the break-away is read at the last sample at rest."""
+    mid = s0 + (s1 - s0) // 2
+    rest = theta_l[mid]
+    moved = np.flatnonzero(theta_l[mid:] != rest)
+    if moved.size == 0:
+        return None
+    ib = mid + int(moved[0]) - 1
+    before = np.flatnonzero(theta_l[:mid] != rest)
+    stopped = float(t[before[-1] + 1] if before.size else t[0])
+    if step is None:
+        return ib, float(t[ib]), stopped, math.nan
+    tt = t[ib:] - t[ib]
+    span = tt <= BREAKAWAY_SPAN_S
+    counts = np.abs(theta_l[ib:][span] - rest) / step
+    crossing, n_of = [], []
+    for n in range(1, BREAKAWAY_COUNTS + 1):
+        j = np.flatnonzero(counts >= n - 0.5)
+        if j.size == 0:
+            break
+        crossing.append(0.5 * (tt[j[0] - 1] + tt[j[0]]))
+        n_of.append(n)
+    if len(n_of) < BREAKAWAY_MIN_COUNTS:
+        return None
+    tc, n_arr = np.array(crossing), np.array(n_of, float)
+
+    def residual(z: FloatArray) -> FloatArray:
+        t_b, d = z[0], z[-1]
+        log_c = math.log(c) if c is not None else z[1]
+        return tc - (t_b + ((d + n_arr - 1.0) * step / math.exp(log_c)) ** (1.0 / 3.0))
+
+    # c from the last crossing (the cubic's scale); t_b before the first crossing
+    c0 = c if c is not None else (n_arr[-1] * step) / max(tc[-1], 1e-3) ** 3
+    lo = [-BREAKAWAY_SPAN_S] + ([] if c is not None else [math.log(c0) - 8.0]) + [0.0]
+    hi = [float(tc[0])] + ([] if c is not None else [math.log(c0) + 8.0]) + [1.0]
+    z0 = [min(-0.5 * tc[-1], 0.5 * tc[0])] + ([] if c is not None else [math.log(c0)]) + [0.5]
+    z0 = [min(max(z, a + 1e-9), b - 1e-9) for z, a, b in zip(z0, lo, hi, strict=True)]
+    sol = least_squares(residual, z0, bounds=(lo, hi))
+    c_fit = c if c is not None else math.exp(sol.x[1])
+    return ib, float(t[ib] + sol.x[0]), stopped, float(c_fit)
 
 
 @dataclass
@@ -95,6 +182,32 @@ class Observations:
 
     def blocks(self) -> dict[str, EquationBlock]:
         return {b: getattr(self, b) for b in BLOCKS}
+
+    @functools.cached_property
+    def curve_knots(self) -> FloatArray:
+        """Knots of the flexible friction curve [rad/s], the slowest and the fastest slip
+        speed ``|omega_l|`` of the slip windows at the ends; inside, :data:`CURVE_KNOTS`
+        quantiles of those speeds (where the data are) merged with as many evenly spaced
+        (where the curve may bend: quantiles leave the fast end with one wide interval), each
+        at least 5 % of the range from the previous one."""
+        lo = self.lower
+        if not lo.size:
+            return np.zeros(0)
+        speeds = np.abs(self.omega_l[lo.sample])
+        first, top = float(speeds.min()), float(speeds.max())
+        grid = np.linspace(0.0, 1.0, CURVE_KNOTS + 2)[1:-1]
+        inner = np.sort(np.concatenate([np.quantile(speeds, grid), first + (top - first) * grid]))
+        keep = [first]
+        for k in inner:
+            if k - keep[-1] > 0.05 * (top - first) and top - k > 0.05 * (top - first):
+                keep.append(float(k))
+        return np.array(keep + [top]) if top > first else np.array([first])
+
+    @functools.cached_property
+    def curve_basis(self) -> dict[str, FloatArray]:
+        """The flexible friction curve's terms per sample (:func:`curve_terms` on
+        :attr:`curve_knots`), computed once."""
+        return curve_terms(np.abs(self.omega_l), self.curve_knots)
 
     def lag(self, signal: FloatArray, tau: float) -> FloatArray:
         """``tau dv/dt = signal - v`` within each run, from ``v = 0`` (runs start at rest)."""
@@ -184,33 +297,52 @@ def observations(condition: Condition, k_m: float, settings: DiscrepancySettings
 
     upper, lower = windows("upper"), windows("lower")
 
-    # Break-away events: the last sample of each stick phase followed by slip.
-    b_run, b_unit, b_dir, b_alpha, b_wu, b_ts, b_idx, b_u = [], [], [], [], [], [], [], []
+    # Break-away events: each stick phase followed by slip, timed by back-extrapolating the
+    # first counts after it (breakaway_time); the torque there is the string's, -s k_theta
+    # alpha(t_b), with alpha wound on at -omega_u from the last sample at rest.
+    step_l, quantised = angle_step([r.theta_l for r in condition.runs])
+    step = step_l if quantised else None
+    events: list[tuple[int, int, int, tuple[int, float, float, float]]] = []
+    untimed = 0
     for k, r in enumerate(runs):
         for s0, s1 in intervals(r.rest_l):
             if s0 == 0 or s1 >= len(r.t) - 2 or s1 - s0 < 2:
                 continue  # a stick from the run's start (unknown dwell) or to its end
-            ib = s1 - 1
-            moved = r.theta_l[s1:] - r.theta_l[ib]
-            nz = np.flatnonzero(moved != 0)
-            if nz.size == 0:
-                continue
-            b_run.append(k)
-            b_unit.append(unit(k, r.t[ib] - r.t[0]))
-            b_dir.append(float(np.sign(moved[nz[0]])))
-            b_alpha.append(r.alpha[ib])
-            b_wu.append(r.omega_u[ib])
-            b_ts.append(r.t[ib] - r.t[s0])
-            b_idx.append(first[k] + ib)
-            b_u.append(r.u[ib])
+            event = breakaway_time(r.t, r.theta_l, s0, s1, step)
+            if event is None:
+                untimed += 1
+            else:
+                events.append((k, s0, s1, event))
+    # The start's c is k_theta |omega_u| / (6 J_A): pooled over the break-aways (the median of
+    # c / |omega_u|), each then timed with its own c fixed, which leaves two unknowns per event.
+    winding = [(ev[3] / abs(runs[k].omega_u[ev[0]]), k, s0, s1) for k, s0, s1, ev in events
+               if abs(runs[k].omega_u[ev[0]]) > BREAKAWAY_MIN_WINDING and math.isfinite(ev[3])]
+    if len(winding) >= BREAKAWAY_MIN_POOL:
+        kappa = float(np.median([w[0] for w in winding]))
+        for i, (k, s0, s1, ev) in enumerate(events):
+            w_u = abs(runs[k].omega_u[ev[0]])
+            if w_u > BREAKAWAY_MIN_WINDING:
+                events[i] = (k, s0, s1, breakaway_time(runs[k].t, runs[k].theta_l, s0, s1,
+                                                       step, kappa * w_u) or ev)
+    b_run, b_unit, b_dir, b_alpha, b_wu, b_ts, b_idx, b_u = [], [], [], [], [], [], [], []
+    for k, _, _, (ib, t_b, stopped, _) in events:
+        r = runs[k]
+        b_run.append(k)
+        b_unit.append(unit(k, r.t[ib] - r.t[0]))
+        b_dir.append(float(np.sign(r.theta_l[ib + 1] - r.theta_l[ib])))
+        b_alpha.append(r.alpha[ib] - r.omega_u[ib] * (t_b - r.t[ib]))
+        b_wu.append(r.omega_u[ib])
+        b_ts.append(t_b - stopped)
+        b_idx.append(first[k] + ib)
+        b_u.append(r.u[ib])
+    if untimed:
+        log.info("%s: %d break-aways not timed (fewer than %d counts within %g s after them, "
+                 "or no count moved): left out of the break-away equations", condition.id,
+                 untimed, BREAKAWAY_MIN_COUNTS, BREAKAWAY_SPAN_S)
     s = np.asarray(b_dir, float)
     w_u = np.asarray(b_wu, float)
-    # The encoder sees the break-away a delay after it, while the string winds on at omega_u:
-    # with the net torque growing at k_theta omega_u, the disc needs a delay ~ omega_u^(-1/3)
-    # to move one count, so the torque read overshoots by ~ omega_u^(2/3); the omega_u term
-    # takes string damping at rest and what the Stribeck drop changes.
-    fixed_b = {"k_theta": s * np.asarray(b_alpha, float),
-               "nu": -s * w_u, "nu_delay": -s * np.abs(w_u) ** (2.0 / 3.0),
+    # The omega_u term takes string damping at rest (c alpha_dot = -c omega_u while stuck).
+    fixed_b = {"k_theta": s * np.asarray(b_alpha, float), "nu": -s * w_u,
                "T_static+": (s > 0).astype(float), "T_static-": (s < 0).astype(float),
                "_u": s * np.asarray(b_u, float)}
     breakaway = EquationBlock(np.asarray(b_run, np.int64), np.asarray(b_unit, np.int64), fixed_b,

@@ -16,7 +16,7 @@ import numpy.typing as npt
 from scipy.stats import wilcoxon
 
 from ..effects import REGISTRY
-from .candidates import ACTS_IN, CANDIDATES, NONE, SHAPE, UNEXPLAINED, Model
+from .candidates import ACTS_IN, CANDIDATES, CURVE, NONE, SHAPE, UNEXPLAINED, Model
 from .fitting import PAPER_PARAMETERS, Fit, Fitter
 from .observations import BLOCKS, Observations
 from .settings import DiscrepancySettings
@@ -73,6 +73,12 @@ def _compare(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
         gain, p = tests[k]
         p = min(1.0, p * len(BLOCKS))
         sig_ok, note = True, f"strongest in the {BLOCKS[k]} equations"
+    elif candidate == CURVE:
+        gain, p = _held_out_test(base_held[:, BLOCKS.index("lower")],
+                                 held[:, BLOCKS.index("lower")])
+        terms = sum(n.startswith("curve_") for n in fit.names)
+        sig_ok, note = terms > 0, (f"a cubic spline in |omega_l| with {terms} terms" if terms
+                                   else "too few distinct slip speeds for a flexible curve")
     else:
         cols = [BLOCKS.index(b) for b in ACTS_IN[candidate]]
         gain, p = _held_out_test(base_held[:, cols].sum(axis=1), held[:, cols].sum(axis=1))
@@ -93,6 +99,9 @@ class Diagnosis:
     residual_structure: bool
     tests: list[Test]  # every test, in the order run
     nominal: Fit
+    #: The model the causes were first tested against: the nominal one, with the flexible
+    #: friction curve when its test (``curve``) was significant.
+    reference: Fit
     extended: Fit
     nominal_held_out: FloatArray
     extended_held_out: FloatArray
@@ -102,6 +111,20 @@ class Diagnosis:
     @property
     def causes(self) -> list[str]:
         return [v for v in self.verdict if v in CANDIDATES]
+
+    @property
+    def curve_refined(self) -> bool:
+        return CURVE in self.reference.model.extensions
+
+    @property
+    def curve_test(self) -> Test | None:
+        return next((t for t in self.tests if t.candidate == CURVE), None)
+
+    @property
+    def first_round(self) -> list[Test]:
+        """The candidates' tests against :attr:`reference`."""
+        return [t for t in self.tests if t.base == self.reference.model.name
+                and t.candidate in CANDIDATES]
 
 
 def held_entries(held: Mapping[str, float | Mapping[str, Any]] | None,
@@ -157,6 +180,14 @@ def diagnose(obs: Observations, start: Mapping[str, float],
     base_held = fitter.cross_validate(base, settings.folds, base_fit.nl)
     nominal_held = base_held
     tests: list[Test] = []
+    if settings.curve:
+        # Shape before physics: a misfit of eq. (4)'s form is the nominal model's own, not a
+        # cause; the causes are tested against the curve that fits.
+        curve = _compare(fitter, base, base_held, CURVE, settings)
+        tests.append(curve)
+        if curve.significant:
+            base, base_fit, base_held = curve.fit.model, curve.fit, curve.held_out
+    reference = base_fit
     selected: list[str] = []
     while len(selected) < settings.max_causes:
         round_tests = [_compare(fitter, base, base_held, c, settings)
@@ -180,5 +211,5 @@ def diagnose(obs: Observations, start: Mapping[str, float],
         verdict = [c for c in CANDIDATES if c in selected]
     else:
         verdict = [UNEXPLAINED] if residual else [NONE]
-    return Diagnosis(obs.condition, verdict, residual, tests, fitter.nominal, base_fit,
-                     nominal_held, base_held, fitter, settings)
+    return Diagnosis(obs.condition, verdict, residual, tests, fitter.nominal, reference,
+                     base_fit, nominal_held, base_held, fitter, settings)

@@ -22,7 +22,8 @@ class DiscrepancySettings:
     ``window_s`` [s], ``stick_min_s`` [s], ``velocity_window_s`` [s]: as in
     :class:`stickslip.identify.IdentificationSettings`; ``stride``: window spacing as a fraction
     of ``window_s``; ``folds``: cross-validation folds over runs; ``alpha``: significance level
-    of each test; ``min_gain``: smallest relative held-out gain that counts; ``max_causes``;
+    of each test; ``min_gain``: smallest relative held-out gain that counts; ``curve``: test
+    the flexible friction curve first (shape before physics); ``max_causes``;
     ``generic``: run the test for unexplained structure; ``simulate``: the before/after
     simulations of the steady-state runs and the extended diagram; ``sweep_step`` [V]: voltage
     step of the extended diagram; ``unit_s`` [s]: length of the stretches of a run that are the
@@ -36,6 +37,7 @@ class DiscrepancySettings:
     folds: int = 6
     alpha: float = 0.001
     min_gain: float = 0.01
+    curve: bool = True
     max_causes: int = 2
     generic: bool = True
     simulate: bool = True

@@ -15,13 +15,14 @@ from .dwell_stiction import DwellStiction
 from .frictional_memory import FrictionalMemory
 from .motor_lag import MotorLag
 from .position_friction import RIPPLE_BOUND, PositionFriction
+from .quadratic_drag import QuadraticDrag
 from .string_damping import StringDamping
 from .thermal_drift import ThermalDrift
 
 #: The effects, in the order they are reported (the candidates' order in every result file).
 REGISTRY: dict[str, Effect] = {e.name: e for e in (
     PositionFriction(), FrictionalMemory(), DwellStiction(), ThermalDrift(), StringDamping(),
-    MotorLag())}
+    MotorLag(), QuadraticDrag())}
 
 
 def candidates() -> tuple[Effect, ...]:
@@ -31,6 +32,6 @@ def candidates() -> tuple[Effect, ...]:
 
 __all__ = [
     "REGISTRY", "RIPPLE_BOUND", "Constraint", "DwellStiction", "Effect", "EffectParameter",
-    "FrictionalMemory", "MotorLag", "NonlinearParameter", "PositionFriction", "StringDamping",
-    "ThermalDrift", "candidates",
+    "FrictionalMemory", "MotorLag", "NonlinearParameter", "PositionFriction", "QuadraticDrag",
+    "StringDamping", "ThermalDrift", "candidates",
 ]

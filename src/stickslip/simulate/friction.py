@@ -67,6 +67,7 @@ ES_DWELL_RESET_TAU = _ES["dwell_reset_tau"]
 ES_THERMAL_BETA = _ES["thermal_beta"]
 ES_THERMAL_C = _ES["thermal_C"]
 ES_THERMAL_H = _ES["thermal_h"]
+ES_B_Q = _ES["b_q"]
 #: ExtendedStribeck's internal states, ``z = [v_f, z_d, dTheta]``.
 ES_STATE_V_F, ES_STATE_Z_D, ES_STATE_D_THETA = 0, 1, 2
 
@@ -89,7 +90,7 @@ def slip_torque(kind, fp, disc, omega, direction, theta, y, z0):
                 + fp[disc, SV_B_L] * omega)
     if kind == KIND_EXTENDED_STRIBECK:
         g, level, b = extended_parts(fp, disc, omega, theta, y, z0)
-        return g * s * level + b * omega
+        return g * s * level + b * omega + fp[disc, ES_B_Q] * omega * abs(omega)
     return np.nan
 
 
