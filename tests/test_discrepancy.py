@@ -295,8 +295,10 @@ def test_figures_are_drawn_from_the_result_files(one_direction, tmp_path):
     doc = json.loads((tmp_path / "discrepancy.json").read_text())
     evidence, series = E.read_evidence(paths["evidence"]), E.read_timeseries(paths["timeseries"])
     assert list(evidence.columns) == list(E.EVIDENCE_COLUMNS)
-    assert evidence.block.value_counts().to_dict() == {b: n for b, n in doc["equations"].items()
-                                                       if n}, where
+    equations = evidence[evidence.block != "location"]  # (rows of where the unexplained lives)
+    assert equations.block.value_counts().to_dict() == {b: n for b, n in doc["equations"].items()
+                                                        if n}, where
+    assert set(equations.phase) <= set(D.PHASES), where
     assert set(evidence.evidence_for) == {result.diagnosis.causes[0]}
     assert set(series.source) == set(E.TIMESERIES_SOURCES), where
     extended = pd.read_csv(tmp_path / "ext.csv")
@@ -346,3 +348,133 @@ def test_constrained_least_squares_is_exact():
     x = D.constrained_lstsq(one_way, np.full(4, 0.4), np.array([[1, 1], [1, -1.0]]),
                             np.zeros(2))
     assert abs(x[1]) <= x[0] and math.isclose(x.sum(), 0.4)
+
+
+# -- where the unexplained lives (stickslip.discrepancy.localization) ---------------------------
+def test_motor_lag_is_located_in_the_upper_equation_at_voltage_steps():
+    """Motor lag is not a candidate: the location must point at the upper disc's equation, at
+    the voltage steps, following du/dt, and so at the motor. (Located on the generic test
+    even if it were not significant at the drawn strength: ``require_significance``.)"""
+    _, d, where = verdict_of("motor_lag")
+    generic = next(t for t in d.tests if t.candidate == "generic")
+    loc = D.locate(d, require_significance=generic.significant)
+    detail = (where, loc.reason, loc.phase_reason, loc.signal_reason, loc.blocks,
+              loc.phases.get("upper"), loc.signals.get("upper"))
+    assert loc.decided and loc.equation == "upper", detail
+    assert loc.phase == "voltage_step", detail
+    step = loc.phases["upper"]["voltage_step"]
+    assert step["rms_ratio"] > 1.5 and step["improvement_share"] > 2 * step["row_share"], detail
+    assert loc.signal == "u_dot" and loc.rig_part == "motor", detail
+    assert "upper disc's equation" in loc.sentence and "voltage steps" in loc.sentence
+    assert "motor" in loc.sentence and "du/dt" in loc.sentence, loc.sentence
+    # the shares are shares: of all blocks, and within each block over its phases
+    shares = [e["improvement_share"] for e in loc.blocks.values()]
+    assert math.isclose(sum(shares), 1.0, rel_tol=1e-9), shares
+    for b, table in loc.phases.items():
+        assert sum(e["equations"] for e in table.values()) == loc.blocks[b]["equations"]
+        assert math.isclose(sum(e["improvement_share"] for e in table.values()), 1.0,
+                            rel_tol=1e-9), (b, table)
+    assert loc.signals["upper"]["u"] is None  # the upper equation's scale (k_m u)
+
+
+def test_location_is_written_and_drawn(tmp_path):
+    """The location goes into discrepancy.json's entry and the evidence CSV's rows of block
+    ``location``, and the figure and the section are drawn from those files alone."""
+    from stickslip.discrepancy import evidence as E
+    from stickslip.report import discrepancy as R
+    from stickslip.report.style import save_figure
+    from stickslip.results import to_jsonable
+
+    _, d, where = verdict_of("motor_lag")
+    loc = D.locate(d, require_significance=False)
+    doc = json.loads(json.dumps(to_jsonable({
+        "condition": "T", "verdict": d.verdict, "summary": "s",
+        "tests": [t.to_dict(d.settings.alpha, d.settings.min_gain) for t in d.tests],
+        "nominal_refit": {n: {"value": v} for n, v in d.fitter.values(d.nominal).items()},
+        "location": loc.to_dict()})))
+    result = DC.ConditionDiscrepancy(doc, d, None, {}, loc)
+    path = tmp_path / "evidence.csv"
+    E.evidence_table(result).to_csv(path, index=False)
+    evidence = E.read_evidence(path)
+    rows = evidence[evidence.block == "location"]
+    assert set(rows.aspect) == {"equation", "phase", "signal"}, where
+    located = rows[(rows.aspect == "equation") & (rows.of_block == doc["location"]["equation"])]
+    assert located.improvement_share.iloc[0] == max(rows[rows.aspect == "equation"]
+                                                    .improvement_share), where
+    fig = R.plot_evidence(doc, evidence)
+    assert len(fig.axes) == 4
+    save_figure(fig, tmp_path / "evidence.png")
+    figs = {k: tmp_path / "evidence.png" for k in ("evidence", "diagram", "timeseries")}
+    section = R.report_section({"T": (doc, figs)})
+    from stickslip.report.html import paragraph
+
+    assert paragraph(doc["location"]["sentence"]) in section.subsections[0].blocks, where
+
+
+def test_phase_classification_of_a_hand_made_run():
+    """One run of 2 s at 100 Hz: the voltage on from 0 at its start and stepped at sample 150,
+    the lower disc stuck on samples 50-79 (stick start 50, break-away 79), its speed reversed
+    on samples 115-125; windows of 0.1 s (11 samples)."""
+    from types import SimpleNamespace
+
+    from stickslip.discrepancy import localization as L
+
+    n = 200
+    t = np.arange(n) * 0.01
+    u = np.where(np.arange(n) < 150, 1.0, 2.0)
+    rest = np.zeros(n, bool)
+    rest[50:80] = True
+    omega_l = np.where(rest, 0.0, 1.0)
+    omega_l[115:126] = -1.0
+    run = SimpleNamespace(t=t, u=u, rest_l=rest)
+    obs = SimpleNamespace(runs=[run], first=np.array([0]), omega_u=np.ones(n), omega_l=omega_l)
+    ev = L.events(obs, 0.1)
+    assert list(ev.steps) == [0, 150] and list(ev.breakaways) == [79]
+    assert list(ev.stick_starts) == [50] and list(ev.reversal) == [115, 126]
+    assert set(ev.window) == {11}
+    expected = {2: "voltage_step",  # the motor comes on at sample 0
+                10: "slip", 40: "approach_to_stick", 60: "stick", 75: "breakaway",
+                82: "breakaway", 100: "slip", 118: "reversal", 130: "reversal",
+                145: "voltage_step", 152: "voltage_step", 160: "slip"}
+    i0 = np.array(list(expected))
+    got = L.classify_windows(i0, i0 + 10, ev)
+    assert dict(zip(expected, got, strict=True)) == expected
+    assert list(L.classify_breakaways(np.array([79, 152]), ev)) == ["breakaway", "voltage_step"]
+    quiet = SimpleNamespace(runs=[SimpleNamespace(t=t, u=np.zeros(n), rest_l=np.zeros(n, bool))],
+                            first=np.array([0]), omega_u=np.ones(n), omega_l=np.ones(n))
+    assert set(L.absent_phases(quiet, 0.1)) == {"voltage_step", "breakaway",
+                                                 "approach_to_stick", "stick", "reversal"}
+    # a phase is named only on enough rows holding enough of the improvement
+    few = np.array(["voltage_step"] * 3 + ["slip"] * 30)
+    base = np.ones(few.size)
+    base[:3] = 5.0
+    phase, why = L.name_phase(L.phase_table(few, base, np.ones(few.size)))
+    assert phase is None and f"at least {L.MIN_PHASE_ROWS} equations" in why
+    many = np.array(["voltage_step"] * 12 + ["slip"] * 100)
+    base = np.ones(many.size)
+    base[:12] = 5.0
+    assert L.name_phase(L.phase_table(many, base, np.ones(many.size)))[0] == "voltage_step"
+
+
+def test_location_says_when_it_cannot_decide(monkeypatch):
+    """Nothing significant, no generic test, too few equations, no voltage steps: a reason,
+    never an exception."""
+    from stickslip.discrepancy import localization as L
+
+    _, none, _ = verdict_of("none")
+    loc = D.locate(none)
+    assert not loc.decided and "not significant" in loc.reason and loc.reason in loc.sentence
+    D.locate(none, require_significance=False).to_dict()  # any Diagnosis: numbers, no raise
+    _, lag, where = verdict_of("motor_lag")
+    no_generic = dataclasses.replace(lag, tests=[t for t in lag.tests
+                                                 if t.candidate != "generic"])
+    assert "not run" in D.locate(no_generic).reason
+    with monkeypatch.context() as mp:
+        mp.setattr(L, "MIN_ROWS", 10**6)
+        loc = D.locate(lag, require_significance=False)
+        assert not loc.decided and "fewer than" in loc.reason, (where, loc.reason)
+    with monkeypatch.context() as mp:
+        mp.setattr(L, "STEP_MIN_V", math.inf)  # as if the voltage never stepped
+        loc = D.locate(lag, require_significance=False)
+        assert "voltage_step" in loc.absent and loc.phase != "voltage_step", where
+        assert "voltage_step" not in loc.phases["upper"], where

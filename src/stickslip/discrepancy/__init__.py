@@ -80,6 +80,16 @@ friction non-negative), by an exact inequality-constrained least-squares solve
 fitted; one that still is not (an inertia or the stiffness <= 0) is not simulated, and the
 document's ``simulations`` says why.
 
+Where the unexplained lives
+---------------------------
+When the generic terms are significant (verdict ``unexplained``, or ``residual_structure``
+after named causes), :func:`locate` (:mod:`.localization`) says which equation the structure
+lives in, in which phase of the stick-slip cycle (voltage step, reversal, break-away, approach
+to stick, stick, slip) and which measured signal it follows, and maps that to a part of the
+rig to look at (motor and amplifier, string, brake and lower friction, encoders and sampling):
+a hint, not a verdict, or the reason it cannot be decided (``location`` in
+``discrepancy.json``).
+
 Gain
 ----
 The extended model (all of its parameters from the fit on every run) is simulated on the
@@ -98,8 +108,9 @@ Modules
 ``candidates`` (models, design columns, constraints, extensions, from the registry),
 ``fitting`` (:class:`Fitter`: constrained variable projection, held parameters,
 cross-validation), ``selection`` (held-out tests, forward selection, :func:`diagnose`),
-``gain`` (the simulated experiment and the extended diagram), ``evidence`` (what the figures
-show: ``discrepancy_evidence.csv``, ``discrepancy_timeseries.csv``), ``condition``
+``localization`` (:func:`locate`: where the unexplained lives), ``gain`` (the simulated
+experiment and the extended diagram), ``evidence`` (what the figures show:
+``discrepancy_evidence.csv``, ``discrepancy_timeseries.csv``), ``condition``
 (:func:`analyse`, ``discrepancy.json``). Nothing here draws: the figures and the section are
 :mod:`stickslip.report.discrepancy`.
 """
@@ -137,17 +148,19 @@ from .gain import (
     sweep_diagram,
     valid_model,
 )
+from .localization import PHASES, SIGNALS, Location, classify_phases, locate
 from .observations import BLOCKS, Observations, observations
 from .selection import Diagnosis, Test, diagnose, held_entries, undetermined_parameters
 from .settings import DiscrepancySettings
 
 __all__ = [
     "ACTS_IN", "BLOCKS", "CANDIDATES", "DESCRIPTIONS", "EXTENSION_UNITS", "NONE",
-    "PAPER_PARAMETERS", "SHAPE_SE_MAX", "SINGULAR_THRESHOLD", "UNEXPLAINED",
-    "ConditionDiscrepancy", "Diagnosis", "DiscrepancySettings", "Fit", "Fitter", "Model",
-    "Observations", "SimulationModel", "Test", "analyse", "cluster_covariance",
-    "constrained_lstsq", "constraints", "design", "diagnose", "diagram_errors",
-    "extension_parameters", "held_entries", "lstsq_scaled", "observations", "run_condition",
+    "PAPER_PARAMETERS", "PHASES", "SHAPE_SE_MAX", "SIGNALS", "SINGULAR_THRESHOLD",
+    "UNEXPLAINED", "ConditionDiscrepancy", "Diagnosis", "DiscrepancySettings", "Fit", "Fitter",
+    "Location", "Model", "Observations", "SimulationModel", "Test", "analyse",
+    "classify_phases", "cluster_covariance", "constrained_lstsq", "constraints", "design",
+    "diagnose", "diagram_errors", "extension_parameters", "held_entries", "locate",
+    "lstsq_scaled", "observations", "run_condition",
     "simulate_runs", "simulated_experiment", "simulation_model", "sweep_diagram",
     "undetermined_parameters", "valid_model", "write_outputs",
 ]

@@ -34,6 +34,7 @@ from .candidates import (
 from .evidence import write_figure_data
 from .fitting import NUISANCE_UNITS, PAPER_PARAMETERS, Fit, Fitter
 from .gain import SimulationModel, diagram_errors, simulated_experiment, sweep_diagram, valid_model
+from .localization import Location, locate
 from .observations import BLOCKS, observations
 from .selection import Diagnosis, diagnose, held_entries, undetermined_parameters
 from .settings import DiscrepancySettings
@@ -50,6 +51,7 @@ class ConditionDiscrepancy:
     diagnosis: Diagnosis
     extended_table: pd.DataFrame | None
     simulated: dict[str, ConditionExperiment]  # "before", "after"
+    location: Location | None = None  # where the unexplained lives (localization)
 
 
 def _fitted(fitter: Fitter, fit: Fit) -> dict[str, dict[str, Any]]:
@@ -148,6 +150,7 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
     start = {k: float(v) for k, v in identified.to_dict().items() if k != "name"}
     d = diagnose(obs, start, settings, held=held)
     fitter = d.fitter
+    location = locate(d)  # says "nothing to locate" unless the generic test is significant
     ext = extension_parameters(d.extended)
     steady = [r.run for r in condition.steady_state_runs]
     doc: dict[str, Any] = {
@@ -163,6 +166,7 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
         "nominal_refit": _fitted(fitter, d.nominal),
         "extended_fit": _fitted(fitter, d.extended),
         "equations": {b: int(getattr(obs, b).size) for b in BLOCKS},
+        "location": location.to_dict(),
         "runs": obs.n_runs,
         "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
     }
@@ -214,7 +218,7 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
     if design_held:
         doc["summary"] += (" Held at their identified values, as these data do not determine "
                            "them: " + ", ".join(design_held) + ".")
-    return ConditionDiscrepancy(doc, d, extended_table, simulated)
+    return ConditionDiscrepancy(doc, d, extended_table, simulated, location)
 
 
 def _residuals_by_run(d: Diagnosis, condition: Condition) -> list[dict[str, Any]]:

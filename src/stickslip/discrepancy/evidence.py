@@ -1,7 +1,8 @@
 """What the discrepancy figures show, as result files: the evidence of one condition's verdict
-per equation (``discrepancy_evidence.csv``) and the measured and simulated time series of a
-few steady-state runs (``discrepancy_timeseries.csv``). The figures are drawn from them by
-:mod:`stickslip.report.discrepancy` (rule ``plot_discrepancy``); nothing here draws.
+per equation and where the unexplained lives (``discrepancy_evidence.csv``), and the measured
+and simulated time series of a few steady-state runs (``discrepancy_timeseries.csv``). The
+figures are drawn from them by :mod:`stickslip.report.discrepancy` (rule
+``plot_discrepancy``); nothing here draws.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from ..logs import Condition
 from ..results import VIBRATING
 from .candidates import CANDIDATES
 from .fitting import Fit, Fitter
+from .localization import Location, classify_phases
+from .observations import BLOCKS
 
 if TYPE_CHECKING:
     from .condition import ConditionDiscrepancy
@@ -25,10 +28,13 @@ if TYPE_CHECKING:
 FloatArray = npt.NDArray[np.float64]
 
 #: Columns of ``discrepancy_evidence.csv``: name -> (unit, meaning). One row per equation of
-#: the lower and the upper disc (a slip window) and per break-away; a column that does not apply
-#: to a row's block is empty.
+#: the lower and the upper disc (a slip window) and per break-away; then, when the generic terms
+#: find structure (:mod:`stickslip.discrepancy.localization`), rows of block ``location``: per
+#: block (``aspect`` equation), per block and phase (phase), per block and signal (signal). A
+#: column that does not apply to a row is empty.
 EVIDENCE_COLUMN_DOCS: dict[str, tuple[str, str]] = {
-    "block": ("", "the block of equations: upper, lower (slip windows) or breakaway"),
+    "block": ("", "the block of equations: upper, lower (slip windows) or breakaway; or "
+              "location (a row of where the unexplained lives)"),
     "evidence_for": ("", "the candidate whose prediction is shown: the first named cause, else "
                      "the candidate of the largest held-out gain against the nominal model"),
     "omega_l": ("rad/s", "lower window: phi-weighted mean lower-disc velocity"),
@@ -45,6 +51,24 @@ EVIDENCE_COLUMN_DOCS: dict[str, tuple[str, str]] = {
                          "omega_u of the nominal fit"),
     "nominal": ("N m", "break-away: as the nominal model predicts it"),
     "candidate": ("N m", "break-away: as the nominal model with evidence_for predicts it"),
+    "phase": ("", "equation: the phase of the cycle it lies in (voltage_step, reversal, "
+              "breakaway, approach_to_stick, stick, slip); location (aspect phase): the phase"),
+    "aspect": ("", "location: what the row locates by: equation, phase or signal"),
+    "of_block": ("", "location: the block the row describes"),
+    "signal": ("", "location (aspect signal): the measured signal (localization.SIGNALS)"),
+    "equations": ("", "location (equation, phase): number of equations"),
+    "row_share": ("-", "location (equation, phase): share of the equations (of all; of the "
+                  "block's)"),
+    "improvement_share": ("-", "location (equation, phase): share of the drop of the squared "
+                          "residuals, base to generic model, in-sample (of all; of the "
+                          "block's)"),
+    "rms_ratio": ("-", "location (phase): the base model's residual RMS in the phase over the "
+                  "block's"),
+    "held_out_gain": ("-", "location (equation): the generic terms' held-out gain in the block "
+                      "(median over test units)"),
+    "partial_r2": ("-", "location (signal): the share of the base model's residual sum of "
+                   "squares in the block that the signal's column removes (empty: already a "
+                   "column of the model, or the block's scale)"),
 }
 EVIDENCE_COLUMNS: tuple[str, ...] = tuple(EVIDENCE_COLUMN_DOCS)
 
@@ -104,9 +128,40 @@ def evidence_table(result: ConditionDiscrepancy) -> pd.DataFrame:
             "nominal": T_b + d.nominal.residuals["breakaway"] / w,
             "candidate": T_b + (cand.residuals["breakaway"] - d.nominal.residuals["breakaway"])
             / w}))
-    table = pd.concat(parts, ignore_index=True)
+    phases = (result.location.row_phases if result.location is not None
+              and result.location.row_phases else classify_phases(obs, d.settings.window_s))
+    for part in parts:
+        part["phase"] = phases[str(part["block"].iloc[0])] if len(part) else []
+    if result.location is not None:
+        parts.append(location_table(result.location))
+    table = pd.concat([p for p in parts if len(p)], ignore_index=True)
     table["evidence_for"] = name
     return table.reindex(columns=list(EVIDENCE_COLUMNS))
+
+
+def location_table(location: Location) -> pd.DataFrame:
+    """The ``location`` rows of ``discrepancy_evidence.csv`` (:data:`EVIDENCE_COLUMN_DOCS`),
+    none when the location has no numbers (nothing to locate)."""
+    rows: list[dict[str, object]] = []
+    total = sum(e["equations"] for e in location.blocks.values())
+    for b in BLOCKS:
+        e = location.blocks.get(b)
+        if e is None:
+            continue
+        rows.append({"aspect": "equation", "of_block": b, "equations": e["equations"],
+                     "row_share": e["equations"] / total if total else None,
+                     "improvement_share": e["improvement_share"],
+                     "held_out_gain": e["held_out_gain"]})
+        for p, f in location.phases.get(b, {}).items():
+            rows.append({"aspect": "phase", "of_block": b, "phase": p,
+                         "equations": f["equations"], "row_share": f["row_share"],
+                         "improvement_share": f["improvement_share"],
+                         "rms_ratio": f["rms_ratio"]})
+        for sig, r2 in location.signals.get(b, {}).items():
+            rows.append({"aspect": "signal", "of_block": b, "signal": sig, "partial_r2": r2})
+    table = pd.DataFrame(rows)
+    table.insert(0, "block", "location")
+    return table
 
 
 def timeseries_table(result: ConditionDiscrepancy, condition: Condition, count: int = 3

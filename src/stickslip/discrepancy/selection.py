@@ -182,3 +182,8 @@ def diagnose(obs: Observations, start: Mapping[str, float],
         verdict = [UNEXPLAINED] if residual else [NONE]
     return Diagnosis(obs.condition, verdict, residual, tests, fitter.nominal, base_fit,
                      nominal_held, base_held, fitter, settings)
+
+
+#: The held-out test of one block (or sum of blocks), for :mod:`.localization`, which reports
+#: the generic terms' test in every block, not only the strongest.
+held_out_test = _held_out_test

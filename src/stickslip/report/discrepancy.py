@@ -27,18 +27,22 @@ def plot_evidence(document: Mapping[str, Any], evidence: pd.DataFrame):
     """The evidence for the verdict, from the nominal model's residuals
     (``discrepancy_evidence.csv``): (a) the structure the named (or, with no name, the
     strongest) candidate explains in slip, (b) the break-away torque against the preceding
-    stick time, measured and as the candidate predicts it."""
+    stick time, measured and as the candidate predicts it; with rows of block ``location``
+    (structure the candidates leave), (c) and (d) where it lives (:func:`plot_location`)."""
     v = {n: float(e["value"]) for n, e in document["nominal_refit"].items()}
     names = evidence["evidence_for"].dropna()
     name = str(names.iloc[0]) if len(names) else ""
     lo = evidence[evidence.block == "lower"]
     up = evidence[evidence.block == "upper"]
     bk = evidence[evidence.block == "breakaway"]
+    where = evidence[evidence.block == "location"]
     omega, r = lo.omega_l.to_numpy(float), lo.residual.to_numpy(float)
     dot = {"linestyle": "none", "marker": ".", "ms": 2}
     with style():
-        fig, axes = new_figure(1, 2)
+        fig, axes = new_figure(2 if len(where) else 1, 2)
         ax0, ax1 = axes[0]
+        if len(where):
+            plot_location(document.get("location") or {}, where, axes[1, 0], axes[1, 1])
         ylabel = axis_label("residual torque of the nominal model", "N m")
         if name == "frictional_memory":
             measured = lo.friction_torque.to_numpy(float)
@@ -90,8 +94,62 @@ def plot_evidence(document: Mapping[str, Any], evidence: pd.DataFrame):
         ax1.set_xlabel(axis_label("preceding stick time $t_s$", "s"))
         ax1.set_ylabel(axis_label("break-away torque", "N m"))
         ax1.set_title("(b) break-away torque", loc="left")
-        fig.suptitle(f"{document['condition']}: evidence for {name}")
+        fig.suptitle(f"{document['condition']}: evidence for {name}"
+                     + ("; where the unexplained lives" if len(where) else ""))
     return fig
+
+
+def plot_location(location: Mapping[str, Any], rows: pd.DataFrame, ax_where, ax_signal) -> None:
+    """Where the structure the candidates leave lives, from the ``location`` rows of
+    ``discrepancy_evidence.csv``: (c) per block, then per phase of the located block (or of the
+    block of the largest share when none is located), the share of the equations and of what
+    the generic terms remove, with the phase's residual RMS over the block's; (d) the partial
+    R^2 of each measured signal per block."""
+    eq = rows[rows.aspect == "equation"]
+    block = location.get("equation")
+    if not block and len(eq):
+        block = str(eq.of_block.iloc[int(np.nanargmax(eq.improvement_share.to_numpy(float)))]
+                    ) if eq.improvement_share.notna().any() else str(eq.of_block.iloc[0])
+    ph = rows[(rows.aspect == "phase") & (rows.of_block == block)]
+    labels = [str(b) for b in eq.of_block] + [str(p).replace("_", " ") for p in ph.phase]
+    share_rows = np.concatenate([eq.row_share.to_numpy(float), ph.row_share.to_numpy(float)])
+    share_gain = np.concatenate([eq.improvement_share.to_numpy(float),
+                                 ph.improvement_share.to_numpy(float)])
+    x = np.arange(len(labels), dtype=float)
+    x[len(eq):] += 0.8  # a gap between the blocks and the phases
+    ax_where.bar(x - 0.2, share_rows, 0.4, color=COLORS["measured"], label="share of equations")
+    ax_where.bar(x + 0.2, share_gain, 0.4, color=COLORS["accent"],
+                 label="share of what the generic terms remove")
+    top = np.nan_to_num(np.maximum(share_rows, share_gain))[len(eq):]
+    for xi, yi, ratio in zip(x[len(eq):], top, ph.rms_ratio.to_numpy(float), strict=True):
+        if np.isfinite(ratio):  # the phase's residual RMS over the block's
+            ax_where.annotate(f"{ratio:.1f}x", (xi, max(yi, 0.0)), xytext=(0, 2),
+                              textcoords="offset points", ha="center", fontsize=6)
+    if len(eq):
+        ax_where.axvline(x[len(eq) - 1] + 0.9, ymax=0.78, color=COLORS["static"], lw=0.6)
+    ax_where.set_xticks(x, labels, rotation=35, ha="right", fontsize=7)
+    ax_where.set_ylabel(axis_label("share", "-"))
+    ax_where.set_title(f"(c) equations | phases of {block}", loc="left", fontsize=9)
+    low = float(np.nanmin(np.append(share_gain, 0.0)))
+    ax_where.set_ylim(min(low * 1.1, 0.0), 1.35)  # room for the legend above the bars
+    ax_where.legend(loc="upper center", fontsize=6, ncol=2)
+    sig = rows[rows.aspect == "signal"]
+    names = list(dict.fromkeys(sig.signal))
+    colors = {"upper": COLORS["upper"], "lower": COLORS["lower"],
+              "breakaway": COLORS["measured"]}
+    blocks = list(dict.fromkeys(sig.of_block))
+    width = 0.8 / max(len(blocks), 1)
+    for k, b in enumerate(blocks):
+        of = sig[sig.of_block == b].set_index("signal").reindex(names)
+        ax_signal.bar(np.arange(len(names)) + (k - (len(blocks) - 1) / 2) * width,
+                      of.partial_r2.to_numpy(float), width, color=colors.get(b, COLORS["model"]),
+                      label=f"{b} equations")
+    ax_signal.set_xticks(np.arange(len(names)), [n.replace("_", " ") for n in names],
+                         rotation=35, ha="right", fontsize=7)
+    ax_signal.set_ylim(0, 1)
+    ax_signal.set_ylabel(axis_label("partial $R^2$ of the residual", "-"))
+    ax_signal.set_title("(d) which signal it follows", loc="left", fontsize=9)
+    ax_signal.legend(loc="upper right", fontsize=6)
 
 
 def plot_before_after(document: Mapping[str, Any], extended: pd.DataFrame,
@@ -164,6 +222,18 @@ def errors_table(doc: Mapping[str, Any]) -> pd.DataFrame:
     return pd.DataFrame(cols)
 
 
+def location_phases_table(location: Mapping[str, Any]) -> pd.DataFrame:
+    """The phases of the located equation (``discrepancy.json``: ``location.phases``), empty
+    when no equation was located."""
+    block = location.get("equation")
+    phases = (location.get("phases") or {}).get(block or "", {})
+    return pd.DataFrame([{
+        "phase": p.replace("_", " "), "equations": e["equations"],
+        "share of equations [-]": e["row_share"],
+        "share of what the generic terms remove [-]": e["improvement_share"],
+        "residual RMS / block's [-]": e["rms_ratio"]} for p, e in phases.items()])
+
+
 def tests_table(doc: Mapping[str, Any]) -> pd.DataFrame:
     return pd.DataFrame([{
         "candidate": t["candidate"], "against": t["against"],
@@ -193,18 +263,33 @@ def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str,
         blocks.append(html_table(pd.DataFrame(rows), caption="Verdict per condition"))
     subsections = []
     for c, (doc, figs) in documents.items():
-        sub = [paragraph(doc["summary"]),
-               figure_html(figs["evidence"], caption="Evidence: the nominal model's residual "
-                           "structure that the named (or strongest) candidate explains, and "
-                           "the break-away torque against the preceding stick time.",
-                           alt=f"evidence, {c}"),
-               figure_html(figs["diagram"], caption="Bifurcation diagram before (identified "
-                           "model, path following: lines) and after (extended model, simulated "
-                           "sweeps: dots) over the experiment (circles, crosses).",
-                           alt=f"diagram before and after, {c}"),
-               figure_html(figs["timeseries"], caption="Time series: measured lower-disc "
-                           "velocity and the models' simulations of the same logged voltage.",
-                           alt=f"time series, {c}")]
+        sub = [paragraph(doc["summary"])]
+        where = doc.get("location") or {}
+        if where.get("blocks"):  # the generic terms found structure: where it lives
+            sub.append(paragraph(where["sentence"]))
+        caption = ("Evidence: the nominal model's residual structure that the named (or "
+                   "strongest) candidate explains, and the break-away torque against the "
+                   "preceding stick time")
+        if where.get("blocks"):
+            caption += ("; where the structure the candidates leave lives: per equation and "
+                        "phase of the cycle, the share of the equations and of what generic "
+                        "terms remove (above the bars: the phase's residual RMS over the "
+                        "block's), and the partial R^2 of measured signals")
+        sub += [figure_html(figs["evidence"], caption=caption + ".", alt=f"evidence, {c}"),
+                figure_html(figs["diagram"], caption="Bifurcation diagram before (identified "
+                            "model, path following: lines) and after (extended model, "
+                            "simulated sweeps: dots) over the experiment (circles, crosses).",
+                            alt=f"diagram before and after, {c}"),
+                figure_html(figs["timeseries"], caption="Time series: measured lower-disc "
+                            "velocity and the models' simulations of the same logged voltage.",
+                            alt=f"time series, {c}")]
+        phases = location_phases_table(where)
+        if not phases.empty:
+            sub.append(details(f"Where the unexplained lives: the phases of the "
+                               f"{where.get('equation')} equations",
+                               html_table(phases, caption="In-sample residuals of the base "
+                                          "model (the nominal model with the named causes) "
+                                          "and of the generic terms")))
         errors = errors_table(doc)
         if not errors.empty:
             sub.append(html_table(errors, index=True, caption="Errors against the experiment "
