@@ -41,6 +41,10 @@ from stickslip.model import NOMINAL  # noqa: E402
 #: cause: right is no name and not "unexplained") at drags of 2, 5 and 10 % of T_sl at 5 rad/s.
 STRENGTHS = {**{e: (lo / 2, lo, 0.5 * (lo + hi)) for e, (lo, hi) in RANGES.items()},
              "quadratic_drag": tuple(f * NOMINAL.T_sl / 25.0 for f in (0.02, 0.05, 0.1))}
+#: Datasets of an effect in another form: label -> (effect, further law fields); a ripple
+#: twice per revolution.
+FORMS = {"position_friction_2h": ("position_friction", (("ripple_order", 2.0),))}
+STRENGTHS["position_friction_2h"] = STRENGTHS["position_friction"]
 #: Friction curves of the datasets without an effect: the virtual set-up's, one without a
 #: Stribeck drop (T_sl = T_cl: no negative damping) and a nearly flat one (a drop of 10 % of
 #: T_cl, as at low normal force).
@@ -62,7 +66,8 @@ PROTOCOLS: dict[str, tuple[rig.Protocol, rig.Sensing]] = {
 def _one(case: tuple[str, float, int, str, str]) -> dict:
     effect, strength, seed, proto, friction = case
     protocol, sensing = PROTOCOLS[proto]
-    spec = rig.ConditionSpec(INFO, FRICTION[friction], rig.Effect(effect, strength))
+    name, law = FORMS.get(effect, (effect, ()))
+    spec = rig.ConditionSpec(INFO, FRICTION[friction], rig.Effect(name, strength, law=law))
     runs = rig.record_condition(spec, sensing, protocol, 1000 + seed)
     cond = Condition(INFO, tuple(r.run for r in runs))
     obs = D.observations(cond, NOMINAL.k_m)
@@ -120,9 +125,12 @@ def main() -> None:
     for t in truths:
         print(f"{t:18s}" + "".join(f"{confusion[(t, v)]:23d}" for v in labels))
 
+    def truth(r: dict) -> str:
+        return FORMS.get(r["effect"], (r["effect"],))[0]
+
     def right(r: dict) -> bool:
-        if r["effect"] in D.CANDIDATES:
-            return r["verdict"] == [r["effect"]]
+        if truth(r) in D.CANDIDATES:
+            return r["verdict"] == [truth(r)]
         if r["effect"].startswith("none"):
             return r["verdict"] == ["none"]
         if r["effect"] in NOT_UNEXPLAINED:
@@ -149,7 +157,7 @@ def main() -> None:
     print(f"curve refined: {sum(r.get('curve_refined', False) for r in results)} datasets, "
           + ", ".join(sorted({r['effect'] for r in results if r.get('curve_refined')})))
     wrong = sum(1 for r in results for x in r["verdict"]
-                if x in D.CANDIDATES and x != r["effect"])
+                if x in D.CANDIDATES and x != truth(r))
     print(f"wrong names: {wrong}")
 
 

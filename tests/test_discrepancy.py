@@ -68,35 +68,39 @@ PROTOCOLS: dict[str, tuple[rig.Protocol, rig.Sensing]] = {
 HELD_ONE_DIRECTION = {"dT_su": 0.0, "db_u": 0.0}
 
 
-def draw(effect: str) -> tuple[float, int, str]:
-    """Strength, rig seed and protocol of an effect's dataset: the protocols dealt over the
-    effects at random, half each, so that a session tests both."""
+def draw(effect: str) -> tuple[float, int, str, tuple[tuple[str, float], ...]]:
+    """Strength, rig seed, protocol and further law fields of an effect's dataset: the
+    protocols dealt over the effects at random, half each, so that a session tests both; a
+    ripple once or twice per revolution."""
     rng = np.random.default_rng([SESSION_SEED, zlib.crc32(effect.encode())])
     lo, hi = RANGES.get(effect, (0.0, 0.0))
     strength, seed = float(rng.uniform(lo, hi)), int(rng.integers(0, 2**31))
     order = sorted(RANGES) + ["none"]
     dealt = np.random.default_rng(SESSION_SEED).permutation(len(order))
     protocol = "AB"[int(dealt[order.index(effect)]) % 2] if effect in order else "A"
-    return strength, seed, protocol
+    law = ((("ripple_order", float(rng.integers(1, 3))),) if effect == "position_friction"
+           else ())
+    return strength, seed, protocol, law
 
 
 @functools.cache
-def condition_with(effect: str, strength: float, seed: int, protocol: str = "A") -> Condition:
+def condition_with(effect: str, strength: float, seed: int, protocol: str = "A",
+                   law: tuple[tuple[str, float], ...] = ()) -> Condition:
     proto, sensing = PROTOCOLS[protocol]
-    spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect(effect, strength))
+    spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect(effect, strength, law=law))
     runs = rig.record_condition(spec, sensing, proto, seed)
     return Condition(INFO, tuple(r.run for r in runs))
 
 
 @functools.cache
 def verdict_of(effect: str) -> tuple[list[str], D.Diagnosis, str]:
-    strength, seed, protocol = draw(effect)
-    obs = D.observations(condition_with(effect, strength, seed, protocol), NOMINAL.k_m)
+    strength, seed, protocol, law = draw(effect)
+    obs = D.observations(condition_with(effect, strength, seed, protocol, law), NOMINAL.k_m)
     # The shape start is deliberately off: the diagnosis must not need the truth.
     d = D.diagnose(obs, {"omega_sl": 1.0, "delta_sl": 1.5},
                    held=HELD_ONE_DIRECTION if protocol == "B" else None)
-    where = (f"{effect} strength {strength:.4g}, rig seed {seed}, protocol {protocol} "
-             f"(STICKSLIP_TEST_SEED={SESSION_SEED})")
+    where = (f"{effect} strength {strength:.4g}{''.join(f', {k} {v:g}' for k, v in law)}, "
+             f"rig seed {seed}, protocol {protocol} (STICKSLIP_TEST_SEED={SESSION_SEED})")
     return d.verdict, d, where
 
 
@@ -131,6 +135,16 @@ def test_fitted_extension_recovers_the_truth(effect, key, truth):
     p = D.extension_parameters(d.extended)[effect]
     err = abs(p[key] - truth(strength))
     assert err < max(4 * p[key + "_se"], 0.1 * truth(strength)), (where, p)
+
+
+def test_position_friction_finds_the_ripple_order():
+    """As many harmonics of the angle as the held-out gain supports: the largest is the
+    rig's ripple order."""
+    verdict, d, where = verdict_of("position_friction")
+    truth = dict(draw("position_friction")[3])["ripple_order"]
+    p = D.extension_parameters(d.extended)["position_friction"]
+    assert verdict == ["position_friction"], where
+    assert p["ripple_order"] == truth and p["harmonics"] >= truth, (where, p)
 
 
 def test_gain_is_measured_on_the_diagram():
@@ -296,7 +310,7 @@ def one_direction(tmp_path_factory):
     identification marks them in params.json, analysed with the simulator replaced by a
     recorder of the models it is handed (the measured experiment stands in for their
     simulations); the result, the models handed, where, and the condition."""
-    strength, seed, _ = draw("frictional_memory")
+    strength, seed, _, _ = draw("frictional_memory")
     spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect("frictional_memory", strength))
     cond = Condition(INFO, tuple(r.run for r in rig.record_condition(
         spec, rig.Sensing(), ONE_DIRECTION, seed)))

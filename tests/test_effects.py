@@ -92,7 +92,7 @@ def test_candidates_are_the_registry_in_order():
     names = tuple(e.name for e in candidates())
     assert names == D.CANDIDATES
     assert [n for n in REGISTRY if REGISTRY[n].candidate] == list(D.CANDIDATES)
-    assert set(D.ACTS_IN) == {*D.CANDIDATES, "generic"}
+    assert set(D.ACTS_IN) == {*D.CANDIDATES, D.candidates.CURVE, "generic"}
     assert set(D.EXTENSION_UNITS) == set(D.CANDIDATES) <= set(D.DESCRIPTIONS)
     nonlinear = [e.nonlinear.name for e in candidates() if e.nonlinear]
     assert len(set(nonlinear)) == len(nonlinear)
@@ -101,6 +101,8 @@ def test_candidates_are_the_registry_in_order():
 
 class _Fit:
     """A stand-in fit: every coefficient 0.5, every standard error 0.1."""
+
+    names: tuple[str, ...] = ()
 
     def value(self, name: str) -> float:
         return 0.5

@@ -145,12 +145,20 @@ class Effect:
     name: str = "none"
     strength: float = 0.0
     phase: float = 0.0  # position_friction only [rad]
+    #: Further fields of the effect's law, beyond what ``strength`` sets (e.g.
+    #: ``(("ripple_order", 2.0),)``: a ripple twice per revolution).
+    law: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if self.name not in EFFECTS:
             raise ValueError(f"unknown effect {self.name!r}; known: {sorted(EFFECTS)}")
         if self.strength < 0.0:
             raise ValueError(f"effect strength must be >= 0, got {self.strength}")
+        own = REGISTRY[self.name].law_fields if self.name in REGISTRY else ()
+        unknown = sorted(set(dict(self.law)) - set(own))
+        if unknown:
+            raise ValueError(f"effect {self.name!r} has no law fields {unknown}; its fields: "
+                             f"{list(own)}")
 
     def apply(self, params: Parameters) -> tuple[Parameters, ExtendedStribeck]:
         """The true parameter set and lower-disc law with this effect built in."""
@@ -158,6 +166,7 @@ class Effect:
         kw: dict[str, float] = {}
         if self.name in REGISTRY:
             kw, fields = REGISTRY[self.name].rig_form(self.strength, self.phase, base.T_sl)
+            kw = {**kw, **dict(self.law)}
             if fields:
                 params = params.replace(**fields)
         return params, ExtendedStribeck.from_law(base, **kw)

@@ -27,8 +27,10 @@ torque shrinks with the lower disc's whole parameter scale: they are fitted divi
 declares its columns, constraints, signature and extension) adds the terms its physics
 predicts, with few parameters and in a general form, not the virtual set-up's exact formulas:
 
-``position_friction``  the Coulomb-Stribeck torque times ``1 + a cos theta_l + b sin theta_l``
-                       (lower-disc angle; at break-away too)
+``position_friction``  the Coulomb-Stribeck torque times ``1 + sum_h a_h cos(h theta_l) + b_h
+                       sin(h theta_l)`` (lower-disc angle; at break-away too), with as many
+                       harmonics ``h = 1..H`` as the held-out gain supports (each higher order
+                       must cut the held-out error by ``min_gain``)
 ``frictional_memory``  the Stribeck part sees the velocity through a first-order lag ``tau``
                        (in slip, and at break-away, where a short stick leaves the lagged
                        velocity above 0 and the static level below ``T_sl``); a friction lag

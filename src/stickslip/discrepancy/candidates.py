@@ -73,9 +73,12 @@ def effects_of(model: Model) -> list[Effect]:
 
 @dataclass(frozen=True)
 class Model:
-    """The nominal model plus a set of extensions (candidate names and/or ``"generic"``)."""
+    """The nominal model plus a set of extensions (candidate names, :data:`CURVE` and/or
+    ``"generic"``), each at an order of its form (``orders``: name -> order, for an effect
+    with several :attr:`~stickslip.effects.Effect.orders`; 1 when not given)."""
 
     extensions: tuple[str, ...] = ()
+    orders: tuple[tuple[str, int], ...] = ()
 
     @property
     def nonlinear(self) -> list[str]:
@@ -84,14 +87,26 @@ class Model:
 
     @property
     def name(self) -> str:
-        return "+".join(self.extensions) or "nominal"
+        return "+".join(e if self.order_of(e) == 1 else f"{e}[{self.order_of(e)}]"
+                        for e in self.extensions) or "nominal"
 
-    def with_(self, ext: str) -> Model:
+    def order_of(self, ext: str) -> int:
+        return dict(self.orders).get(ext, 1)
+
+    def with_(self, ext: str, order: int = 1) -> Model:
+        orders = {**dict(self.orders), ext: order} if order != 1 else dict(self.orders)
         return Model(tuple(sorted(set(self.extensions) | {ext},
-                                  key=lambda e: ((CURVE,) + CANDIDATES + ("generic",)).index(e))))
+                                  key=lambda e: ((CURVE,) + CANDIDATES + ("generic",)).index(e))),
+                     tuple(sorted(orders.items())))
 
     def without(self, ext: str) -> Model:
-        return Model(tuple(e for e in self.extensions if e != ext))
+        return Model(tuple(e for e in self.extensions if e != ext),
+                     tuple((n, o) for n, o in self.orders if n != ext))
+
+
+def _order(model: Model, effect: Effect) -> dict[str, int]:
+    """``order=`` for an effect with several orders of its form (else nothing to pass)."""
+    return {"order": model.order_of(effect.name)} if len(effect.orders) > 1 else {}
 
 
 class ReferenceFriction:
@@ -135,7 +150,7 @@ def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: Refere
         for name, column in obs.curve_basis.items():
             cols["lower"][name] = lo.direction * lo.integral(column)
     for effect in effects:
-        effect.add_columns(cols, obs, nl, ref)
+        effect.add_columns(cols, obs, nl, ref, **_order(model, effect))
     if "generic" in ext:
         for b, blk in (("upper", obs.upper), ("lower", obs.lower)):
             own = obs.omega_u if b == "upper" else obs.omega_l
@@ -181,7 +196,7 @@ def constraints(obs: Observations, model: Model, nl: Mapping[str, float],
     order = CONSTRAINT_ORDER + tuple(c for c in CANDIDATES if c not in CONSTRAINT_ORDER)
     rank = {n: k for k, n in enumerate(order)}
     for effect in sorted(effects_of(model), key=lambda e: rank[e.name]):
-        out += effect.constraints(obs, nl, ref)
+        out += effect.constraints(obs, nl, ref, **_order(model, effect))
     return out
 
 

@@ -177,40 +177,47 @@ def _amplitude_clause(before: Mapping[str, Any], after: Mapping[str, Any]) -> st
     b, a = before.get("rms_omega_max"), after.get("rms_omega_max")
     if b is None or a is None:
         return None
-    verb = "falls" if a < b else ("rises" if a > b else "stays")
-    return (f"The RMS error of omega_max over the steady-state runs {verb} from {b:.2f} to "
-            f"{a:.2f} rad/s." if verb != "stays" else
-            f"The RMS error of omega_max over the steady-state runs stays at {a:.2f} rad/s.")
+    text = "The RMS error of omega_max over the steady-state runs"
+    if round(a, 2) == round(b, 2):
+        return f"{text} stays at {a:.2f} rad/s."
+    return f"{text} {'falls' if a < b else 'rises'} from {b:.2f} to {a:.2f} rad/s."
 
 
 def _curve_document(d: Diagnosis, settings: DiscrepancySettings) -> dict[str, Any]:
-    """The flexible friction curve's test: whether it ran, whether it refines the nominal
-    model, its statistics, and the fitted correction to eq. (4) [N m] at its knots
-    [rad/s]."""
+    """The flexible friction curve's tests: whether they ran, whether the final model keeps
+    the curve (``refined``), the test before any cause and, when the curve was kept there and
+    causes were named, the test again against the causes alone (``recheck``), and the fitted
+    correction to eq. (4) [N m] at the knots [rad/s] (of the final model when refined, else of
+    the first test)."""
     t = d.curve_test
     if t is None:
         return {"tested": False, "refined": False}
     knots = d.fitter.obs.curve_knots
-    terms = curve_terms(knots, knots)
-    correction = sum((t.fit.physical.get(n, 0.0) * col for n, col in terms.items()),
-                     np.zeros(knots.size))
+    source = d.extended if d.curve_refined else t.fit
+    correction = sum((source.physical.get(n, 0.0) * col
+                      for n, col in curve_terms(knots, knots).items()), np.zeros(knots.size))
+    recheck = d.curve_recheck
     return {"tested": True, "refined": d.curve_refined,
             **t.to_dict(settings.alpha, settings.min_gain),
+            "recheck": recheck.to_dict(settings.alpha, settings.min_gain) if recheck else None,
             "knots": [float(k) for k in knots], "knots_unit": "rad/s",
             "correction_at_knots": [float(c) for c in correction], "correction_unit": "N m"}
 
 
 def _curve_sentence(d: Diagnosis) -> str:
-    """What the flexible friction curve's test found, in plain words ('' when not run)."""
-    t = d.curve_test
-    if t is None:
+    """What the flexible friction curve's tests found, in plain words ('' when nothing)."""
+    t, recheck = d.curve_test, d.curve_recheck
+    if t is None or not t.significant:
         return ""
+    first = (f"a flexible curve in |omega_l| cuts the held-out error of the lower disc's "
+             f"equation by {_percent(t.gain)} (p = {t.p_value:.2g})")
     if d.curve_refined:
-        return (f"The shape of the friction curve (eq. 4) misfits: a flexible curve in |omega_l| "
-                f"cuts the held-out error of the lower disc's equation by {_percent(t.gain)} "
-                f"(p = {t.p_value:.2g}); it refines the nominal model, and the causes are tested "
-                "against it. ")
-    return ""
+        return (f"The shape of the friction curve (eq. 4) misfits: {first}; it refines the "
+                "nominal model, and the causes are tested against it. ")
+    causes = " and ".join(d.causes)
+    return (f"Before any cause, {first}; with {causes} in the model it no longer gains "
+            f"({_percent(recheck.gain) if recheck else 'n/a'}): the misfit was the cause's, and "
+            "eq. 4's shape stands. ")
 
 
 def analyse(condition: Condition, identified: Parameters, experiment_table: pd.DataFrame,
@@ -294,7 +301,7 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
     doc["residuals_by_run"] = _residuals_by_run(d, condition)
     doc["diagram_errors"] = {"before": before, "after": after,
                              "before_model": "identified (params.json)",
-                             "after_model": ("extended: " + d.extended.model.name)
+                             "after_model": ("extended: " + runs["after"]["model"])
                              if after is not None else None}
     doc["summary"] = _curve_sentence(d) + _sentence(d.verdict, d, ext, before, after)
     skipped = runs.get("after", {})
@@ -357,7 +364,8 @@ def _held_out_prediction(fitter: Fitter, d: Diagnosis, condition: Condition,
                          nl0=d.extended.nl if key == "extended" else d.nominal.nl)
         sim_model, why = valid_model(fitter, fit, identified, steady)
         if runs is not None:
-            runs[f"held_out_{key}"] = {"simulated": sim_model is not None, "model": model.name}
+            runs[f"held_out_{key}"] = {"simulated": sim_model is not None,
+                                       "model": fit.model.name}
             if why:
                 runs[f"held_out_{key}"]["reason"] = why
         if sim_model is None:

@@ -84,7 +84,9 @@ def breakaway_time(t: FloatArray, theta_l: FloatArray, s0: int, s1: int, step: f
     shows it), ``t_n = t_b + ((d + n - 1) step / c)^(1/3)`` with ``d`` in ``[0, 1]`` the
     distance to the first edge in counts, give ``t_b`` by least squares, and ``c`` too unless
     given (:func:`observations` pools it over the break-aways). Without an encoder step (a
-    continuous reading, ``step`` None) the break-away is read at the last sample at rest."""
+    continuous reading, ``step`` None) the break-away is read at the last sample at rest. One
+    timed before the stick began had no rest before it (the disc crept within a count):
+    None."""
     mid = s0 + (s1 - s0) // 2
     rest = theta_l[mid]
     moved = np.flatnonzero(theta_l[mid:] != rest)
@@ -121,8 +123,11 @@ def breakaway_time(t: FloatArray, theta_l: FloatArray, s0: int, s1: int, step: f
     z0 = [min(-0.5 * tc[-1], 0.5 * tc[0])] + ([] if c is not None else [math.log(c0)]) + [0.5]
     z0 = [min(max(z, a + 1e-9), b - 1e-9) for z, a, b in zip(z0, lo, hi, strict=True)]
     sol = least_squares(residual, z0, bounds=(lo, hi))
+    t_b = float(t[ib] + sol.x[0])
+    if t_b <= stopped:  # no rest before it (a creep the counts hid): no break-away to time
+        return None
     c_fit = c if c is not None else math.exp(sol.x[1])
-    return ib, float(t[ib] + sol.x[0]), stopped, float(c_fit)
+    return ib, t_b, stopped, float(c_fit)
 
 
 @dataclass
@@ -319,11 +324,16 @@ def observations(condition: Condition, k_m: float, settings: DiscrepancySettings
                if abs(runs[k].omega_u[ev[0]]) > BREAKAWAY_MIN_WINDING and math.isfinite(ev[3])]
     if len(winding) >= BREAKAWAY_MIN_POOL:
         kappa = float(np.median([w[0] for w in winding]))
-        for i, (k, s0, s1, ev) in enumerate(events):
+        pooled = []
+        for k, s0, s1, ev in events:
             w_u = abs(runs[k].omega_u[ev[0]])
             if w_u > BREAKAWAY_MIN_WINDING:
-                events[i] = (k, s0, s1, breakaway_time(runs[k].t, runs[k].theta_l, s0, s1,
-                                                       step, kappa * w_u) or ev)
+                ev = breakaway_time(runs[k].t, runs[k].theta_l, s0, s1, step, kappa * w_u)
+            if ev is None:
+                untimed += 1
+            else:
+                pooled.append((k, s0, s1, ev))
+        events = pooled
     b_run, b_unit, b_dir, b_alpha, b_wu, b_ts, b_idx, b_u = [], [], [], [], [], [], [], []
     for k, _, _, (ib, t_b, stopped, _) in events:
         r = runs[k]
@@ -337,8 +347,8 @@ def observations(condition: Condition, k_m: float, settings: DiscrepancySettings
         b_u.append(r.u[ib])
     if untimed:
         log.info("%s: %d break-aways not timed (fewer than %d counts within %g s after them, "
-                 "or no count moved): left out of the break-away equations", condition.id,
-                 untimed, BREAKAWAY_MIN_COUNTS, BREAKAWAY_SPAN_S)
+                 "no count moved, or timed before the stick began): left out of the break-away "
+                 "equations", condition.id, untimed, BREAKAWAY_MIN_COUNTS, BREAKAWAY_SPAN_S)
     s = np.asarray(b_dir, float)
     w_u = np.asarray(b_wu, float)
     # The omega_u term takes string damping at rest (c alpha_dot = -c omega_u while stuck).

@@ -38,9 +38,10 @@ class Test:
     significant: bool
     fit: Fit
     held_out: FloatArray
+    order: int = 1  # of the candidate's form (harmonics): the one the held-out gain chose
 
     def to_dict(self, alpha: float, min_gain: float) -> dict[str, Any]:
-        return {"candidate": self.candidate, "against": self.base,
+        return {"candidate": self.candidate, "against": self.base, "order": self.order,
                 "statistic": {"held_out_gain": self.gain, "wilcoxon_p": self.p_value},
                 "threshold": {"held_out_gain": min_gain, "wilcoxon_p": alpha},
                 "signature": self.signature, "signature_note": self.signature_note,
@@ -61,11 +62,30 @@ def _held_out_test(base_held: FloatArray, held: FloatArray) -> tuple[float, floa
     return gain, p
 
 
+def _fit_order(fitter: Fitter, base: Model, candidate: str, settings: DiscrepancySettings
+               ) -> tuple[int, Fit, FloatArray]:
+    """The candidate's fit and held-out sums at the order of its form the held-out gain
+    supports: each higher order (:attr:`stickslip.effects.Effect.orders`) only if it cuts the
+    held-out sum of squares in the candidate's blocks by more than ``min_gain``."""
+    orders = REGISTRY[candidate].orders if candidate in REGISTRY else (1,)
+    cols = [BLOCKS.index(b) for b in ACTS_IN[candidate]]
+    chosen: tuple[int, Fit, FloatArray] | None = None
+    for order in orders:
+        model = base.with_(candidate, order)
+        fit = fitter.fit(model, covariance=candidate != "generic")
+        held = fitter.cross_validate(model, settings.folds, fit.nl)
+        if chosen is not None:
+            before, now = chosen[2][:, cols].sum(), held[:, cols].sum()
+            if not now < (1.0 - settings.min_gain) * before:
+                break
+        chosen = (order, fit, held)
+    assert chosen is not None
+    return chosen
+
+
 def _compare(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
              settings: DiscrepancySettings) -> Test:
-    model = base.with_(candidate)
-    fit = fitter.fit(model, covariance=candidate != "generic")
-    held = fitter.cross_validate(model, settings.folds, fit.nl)
+    order, fit, held = _fit_order(fitter, base, candidate, settings)
     if candidate == "generic":
         # Structure anywhere: each block tested on its own, at alpha / 3.
         tests = [_held_out_test(base_held[:, k], held[:, k]) for k in range(len(BLOCKS))]
@@ -73,21 +93,20 @@ def _compare(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
         gain, p = tests[k]
         p = min(1.0, p * len(BLOCKS))
         sig_ok, note = True, f"strongest in the {BLOCKS[k]} equations"
-    elif candidate == CURVE:
-        gain, p = _held_out_test(base_held[:, BLOCKS.index("lower")],
-                                 held[:, BLOCKS.index("lower")])
-        terms = sum(n.startswith("curve_") for n in fit.names)
-        sig_ok, note = terms > 0, (f"a cubic spline in |omega_l| with {terms} terms" if terms
-                                   else "too few distinct slip speeds for a flexible curve")
     else:
         cols = [BLOCKS.index(b) for b in ACTS_IN[candidate]]
         gain, p = _held_out_test(base_held[:, cols].sum(axis=1), held[:, cols].sum(axis=1))
-        # the physics it must show besides a held-out gain (fit: base + candidate)
-        sig_ok, note = REGISTRY[candidate].signature(fitter, fit)
+        if candidate == CURVE:
+            terms = sum(n.startswith("curve_") for n in fit.names)
+            sig_ok, note = terms > 0, (f"a cubic spline in |omega_l| with {terms} terms"
+                                       if terms else "too few distinct slip speeds for a curve")
+        else:  # the physics it must show besides a held-out gain (fit: base + candidate)
+            sig_ok, note = REGISTRY[candidate].signature(fitter, fit)
     significant = p < settings.alpha and gain > settings.min_gain and sig_ok
-    log.info("%s vs %s: held-out gain %.4f, Wilcoxon p %.2e, signature %s -> %s", candidate,
-             base.name, gain, p, sig_ok, "significant" if significant else "not significant")
-    return Test(candidate, base.name, gain, p, sig_ok, note, significant, fit, held)
+    log.info("%s (order %d) vs %s: held-out gain %.4f, Wilcoxon p %.2e, signature %s -> %s",
+             candidate, order, base.name, gain, p, sig_ok,
+             "significant" if significant else "not significant")
+    return Test(candidate, base.name, gain, p, sig_ok, note, significant, fit, held, order)
 
 
 @dataclass
@@ -100,7 +119,7 @@ class Diagnosis:
     tests: list[Test]  # every test, in the order run
     nominal: Fit
     #: The model the causes were first tested against: the nominal one, with the flexible
-    #: friction curve when its test (``curve``) was significant.
+    #: friction curve when its first test (``curve``) was significant.
     reference: Fit
     extended: Fit
     nominal_held_out: FloatArray
@@ -114,11 +133,19 @@ class Diagnosis:
 
     @property
     def curve_refined(self) -> bool:
-        return CURVE in self.reference.model.extensions
+        """Whether the final model has the flexible curve (eq. 4's shape misfits)."""
+        return CURVE in self.extended.model.extensions
 
     @property
     def curve_test(self) -> Test | None:
+        """The flexible curve tested against the nominal model, before any cause."""
         return next((t for t in self.tests if t.candidate == CURVE), None)
+
+    @property
+    def curve_recheck(self) -> Test | None:
+        """The curve tested again against the named causes alone (when it was kept first)."""
+        tests = [t for t in self.tests if t.candidate == CURVE]
+        return tests[1] if len(tests) > 1 else None
 
     @property
     def first_round(self) -> list[Test]:
@@ -202,6 +229,18 @@ def diagnose(obs: Observations, start: Mapping[str, float],
                                                          t.held_out.sum(axis=1))[0])
         selected.append(best.candidate)
         base, base_fit, base_held = best.fit.model, best.fit, best.held_out
+    if selected and CURVE in base.extensions:
+        # Physics after shape, too: a cause can bend the apparent curve (a friction lag does
+        # where it is steep); once the causes are in, the curve must still gain to stay.
+        plain = base.without(CURVE)
+        plain_fit = fitter.fit(plain, covariance=True)
+        plain_held = fitter.cross_validate(plain, settings.folds, plain_fit.nl)
+        recheck = _compare(fitter, plain, plain_held, CURVE, settings)
+        tests.append(recheck)
+        if not recheck.significant:
+            base, base_fit, base_held = plain, plain_fit, plain_held
+        else:
+            base, base_fit, base_held = recheck.fit.model, recheck.fit, recheck.held_out
     residual = False
     if settings.generic:
         g = _compare(fitter, base, base_held, "generic", settings)

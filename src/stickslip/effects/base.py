@@ -21,6 +21,9 @@ An effect declares, in the spirit of the docstring of scipy's ``OdeSolver``:
                         logarithm, start values, bounds), or None; ``fits_at_breakaway``
                         whether the break-away equations enter its fit
 ``own_units``           its coefficients that act in both equations (fitted in own units)
+``orders``              the orders of its form the diagnosis tries (harmonics of the angle),
+                        the one of the smallest held-out error kept; an effect with more than
+                        one takes ``order=`` in :meth:`add_columns` and :meth:`constraints`
 ``drift_fields``        for a drift with the oil's heat, the changes per unit heat the
                         simulated law takes (``drift_tau`` the heat's time constant)
 :meth:`stribeck_velocity`  the velocity the Stribeck part sees (default: ``omega_l``)
@@ -98,6 +101,8 @@ class Effect:
     fits_at_breakaway: ClassVar[bool] = False
     #: Its coefficients that act in the upper equation too (fitted in their own units).
     own_units: ClassVar[tuple[str, ...]] = ()
+    #: The orders of its form the diagnosis tries (module docstring).
+    orders: ClassVar[tuple[int, ...]] = (1,)
     #: For a drift with the oil's heat: the extension's changes per unit heat that the
     #: simulated law takes at each heat level, and the extension's heat time constant.
     drift_fields: ClassVar[tuple[str, ...]] = ()
