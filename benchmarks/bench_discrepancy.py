@@ -29,7 +29,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from test_discrepancy import INFO, RANGES, SMALL  # noqa: E402
+from test_discrepancy import HELD_ONE_DIRECTION, INFO, RANGES, SMALL  # noqa: E402
 
 from stickslip import discrepancy as D  # noqa: E402
 from stickslip import rig  # noqa: E402
@@ -74,7 +74,7 @@ def _one(case: tuple[str, float, int, str, str]) -> dict:
     t0 = time.perf_counter()
     # The shape start is deliberately off, as in the tests; runs in one direction leave the
     # upper disc's asymmetry to be held, as the identification would mark it.
-    held = {"dT_su": 0.0, "db_u": 0.0} if not protocol.negative_staircase else None
+    held = HELD_ONE_DIRECTION if not protocol.negative_staircase else None
     d = D.diagnose(obs, {"omega_sl": 1.0, "delta_sl": 1.5}, held=held)
     return {"effect": effect if friction == "nominal" else f"none_{friction}",
             "strength": strength, "seed": seed, "protocol": proto, "friction": friction,
