@@ -25,7 +25,8 @@ from stickslip.continuation import (
     section_state,
     steady_state,
 )
-from stickslip.model import NOMINAL
+from stickslip.continuation.maps import ReturnMaps
+from stickslip.model import NOMINAL, ExtendedStribeck
 from stickslip.report import Section
 from stickslip.report.continuation import amplitude_at, report_section
 from stickslip.report.diagrams import (
@@ -241,6 +242,51 @@ def test_every_stable_orbit_agrees_with_a_long_simulation(nominal):
     assert_allclose(bf.omega_min.to_numpy(), stable.omega_min.to_numpy(), atol=1e-9)
     # In fact they agree far better than the 0.1 % asked for.
     assert np.max(np.abs(bf.period / stable.period.to_numpy() - 1)) < 1e-6
+
+
+@pytest.fixture(scope="module")
+def with_memory():
+    """Table 1 with a friction memory (a lag of 0.15 s, as in the shipped data): its lagged
+    velocity is an unknown of the return maps."""
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, memory_tau=0.15)
+    return bifurcation_diagram(NOMINAL.with_lower_friction(law).replace(name="memory"))
+
+
+def test_fold_E_of_a_law_with_memory_agrees_with_simulation_to_1e_3_V(with_memory, nominal):
+    """Simulated from the followed stick-slip orbit nearest below, stick-slip persists 1e-3 V
+    below E and dies out 1e-3 V above it."""
+    d = with_memory
+    E = d.points["E"]["u_c"]
+    assert d.points["friction_states"] == ["v_f"] and "section_v_f" in d.table
+    assert abs(E - nominal.points["E"]["u_c"]) > 0.05  # the memory moves E
+    t = d.table
+    below = t[(t.orbit == ORBIT_STICK_SLIP) & t.stable & (t.stick_fraction > 0)
+              & (t.u_c < E - 1e-3)]
+    row = below.loc[below.u_c.idxmax()]
+    start = section_state(d.params, row.section_omega_u, 0.0, [row.section_v_f])
+    for du, vibrates in ((-1e-3, True), (1e-3, False)):
+        res = simulate(d.params, E + du, np.arange(0.0, 300.0, 0.01), initial=start)
+        sw = res.switches
+        breakaways = sw.t[(sw.disc == "lower") & (sw.from_mode == 0)].to_numpy()
+        assert (breakaways.size > 0 and breakaways[-1] > 290.0) == vibrates, du
+
+
+def test_the_memory_changes_the_hopf_points_through_the_linearisation(with_memory, nominal):
+    """B and C come from the eigenvalues with the lagged velocity; a vanishing lag gives back
+    the paper's linearisation."""
+    law = with_memory.params.lower_friction
+    tiny = NOMINAL.with_lower_friction(ExtendedStribeck.from_law(law, memory_tau=1e-7))
+    for w in (0.5, 2.0, 4.0):
+        ev = np.linalg.eigvals(jacobian(tiny, w))
+        assert_allclose(np.sort(ev[np.argsort(ev.real)[-3:]].real),
+                        np.sort(np.linalg.eigvals(jacobian(NOMINAL, w)).real), atol=1e-4)
+    assert abs(with_memory.points["C"]["u_c"] - nominal.points["C"]["u_c"]) > 1e-3
+
+
+def test_position_friction_has_no_periodic_orbits_to_follow():
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, ripple=0.05)
+    with pytest.raises(NotImplementedError, match="angle"):
+        ReturnMaps(NOMINAL.with_lower_friction(law), ContinuationSettings())
 
 
 @pytest.mark.slow

@@ -162,10 +162,11 @@ def test_gain_is_measured_on_the_diagram():
     assert after["regime_agreement"] >= before["regime_agreement"] - 0.1
     held = doc["held_out_prediction"]
     assert held["extended"]["rms_omega_max"] < held["nominal"]["rms_omega_max"]
-    table = result.extended_table
-    assert set(table.branch) == {"sweep_up", "sweep_down"}
-    assert (table.kind == "stick_slip").any() and (table.kind == "equilibrium").any()
-    assert doc["extended_diagram"]["E"]["u_c"] is not None
+    # The extended model's diagram by path following, its lagged velocity an unknown.
+    table, meta = result.extended_table, doc["extended_diagram"]
+    assert meta["E"]["method"].startswith("path following") and meta["E"]["u_c"] is not None
+    assert meta["friction_states"] == ["v_f"] and "section_v_f" in table
+    assert (table.orbit == "stick_slip").any() and (table.kind == "equilibrium").any()
     assert "frictional memory" in doc["summary"]
 
 
@@ -327,13 +328,13 @@ def one_direction(tmp_path_factory):
         handed.append(model)
         return measured
 
-    def sweep_diagram(model, u_max, step, u_min=None, refine=6):
+    def extended_diagram(model, continuation, u_top, step):
         handed.append(model)
         return pd.DataFrame(columns=DIAGRAM_COLUMNS), {"E": {"u_c": None}, "model": ""}
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(DC, "simulated_experiment", simulated_experiment)
-        mp.setattr(DC, "sweep_diagram", sweep_diagram)
+        mp.setattr(DC, "extended_diagram", extended_diagram)
         result = D.analyse(cond, identified, measured.table, measured.summary, None,
                            D.DiscrepancySettings(), held=held)
     where = (f"one direction, frictional_memory {strength:.4g}, rig seed {seed} "
@@ -350,7 +351,7 @@ def test_one_direction_holds_the_asymmetry_and_simulates_only_valid_models(one_d
             assert doc[fit][name] == {"value": 0.0, "standard_error": None, "status": "held"}
         for t in result.diagnosis.tests:  # every model of the forward selection
             assert result.diagnosis.fitter.values(t.fit)[name] == 0.0, (where, t.candidate)
-    # identified, held-out nominal; with a cause named the extended model (runs, sweep) and
+    # identified, held-out nominal; with a cause named the extended model (runs, diagram) and
     # its held-out fit
     assert len(handed) == (5 if result.diagnosis.causes else 2), (where, doc["simulations"])
     for model in handed:

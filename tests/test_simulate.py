@@ -418,6 +418,7 @@ def _laws_on_a_grid():
 
 
 def test_compiled_friction_equals_the_models_laws():
+    """Slip torque, static limits and the internal states' rates."""
     # The kernel's Stribeck term, exp(delta log x), is not numpy's x**delta to the last bit:
     # they agree to a few ulps of the torque.
     omegas = np.concatenate([-np.geomspace(1e-6, 30.0, 40), [0.0], np.geomspace(1e-6, 30.0, 40)])
@@ -436,6 +437,15 @@ def test_compiled_friction_equals_the_models_laws():
                     assert_allclose(got, expected, rtol=1e-13, atol=1e-15)
                 got = friction.static_limits(law.kernel_kind, fp, 0, theta, y, 4)
                 assert_allclose(got, law.static_limits(theta, z_arg), rtol=1e-13, atol=1e-15)
+                if not law.n_states:
+                    continue
+                for w, mode in ((0.0, 0), (0.8, 1), (-2.0, -1)):
+                    out = np.zeros((1, y.size))
+                    friction.state_derivative(law.kernel_kind, fp, 0, w, mode, theta, y, 4,
+                                              law.n_states, out, 0)
+                    assert_allclose(out[0, 4:4 + law.n_states],
+                                    law.state_rates(w, mode, z_arg, theta), rtol=1e-13,
+                                    atol=1e-15)
 
 
 def test_the_public_entry_point_runs_what_simulate_runs():

@@ -218,6 +218,7 @@ class ExtendedStribeck:
     thermal_h: float = 0.0
     b_q: float = 0.0
     n_states: ClassVar[int] = 3
+    state_names: ClassVar[tuple[str, ...]] = ("v_f", "z_d", "dTheta")
     kernel_kind: ClassVar[int] = KIND_EXTENDED_STRIBECK
 
     def __post_init__(self) -> None:
@@ -268,6 +269,46 @@ class ExtendedStribeck:
 
     def kernel_params(self) -> FloatArray:
         return _kernel_params(self)
+
+    # -- the internal states on a periodic orbit (continuation) -------------------------------
+    def state_rates(self, omega: float, mode: int, z: ArrayLike, theta: float = 0.0
+                    ) -> FloatArray:
+        """``dz/dt`` in ``mode`` (0 stuck, +-1 slipping) at ``omega`` [rad/s] (the kernel's
+        ``state_derivative``, :mod:`stickslip.simulate.friction`, is tested equal)."""
+        v_f, z_d, d_theta = (float(x) for x in z)
+        rate_v_f = (omega - v_f) / self.memory_tau if self.memory_tau > 0.0 else 0.0
+        if mode == 0:
+            rate_z_d, power = (self.dwell_gain - z_d) / self.dwell_tau, 0.0
+        else:
+            rate_z_d = -z_d / self.dwell_reset_tau
+            power = float(self.slip_torque(omega, mode, theta, z)) * omega
+        return np.array([rate_v_f, rate_z_d,
+                         (power - self.thermal_h * d_theta) / self.thermal_C])
+
+    def steady_states(self, omega: float) -> FloatArray:
+        """``z`` in steady forward slip at ``omega > 0`` without thermal feedback:
+        ``v_f = omega``, ``z_d = 0``, ``dTheta = 0``."""
+        return np.array([float(omega), 0.0, 0.0])
+
+    def periodic_states(self) -> tuple[int, ...]:
+        """Indices into ``z`` of the states that act on the motion (``v_f`` with memory,
+        ``z_d`` with dwell-time stiction): the unknowns a periodic orbit adds to its section
+        (:mod:`stickslip.continuation.maps`). Without them the law is eq. (4) on every
+        equilibrium (``T_c``), which the thresholds use.
+
+        Raises ``ValueError`` where the law is outside what the continuation can follow:
+        friction that depends on the lower disc's angle (the ripple: each cycle starts at
+        another angle, so no orbit is periodic in the state) or thermal feedback (the
+        equilibria's friction would depend on the oil's steady heating, which ``T_c`` leaves
+        out)."""
+        if self.ripple > 0.0:
+            raise ValueError("the friction depends on the lower disc's angle (position "
+                             "friction): a cycle is not periodic in the state")
+        if self.thermal_beta > 0.0:
+            raise ValueError("thermal feedback: the equilibria's friction depends on the "
+                             "oil's heating")
+        return tuple(i for i, on in enumerate((self.memory_tau > 0.0, self.dwell_gain > 0.0))
+                     if on)
 
 
 def friction_torque(law: FrictionLaw, omega: ArrayLike) -> FloatArray:
@@ -338,6 +379,9 @@ class Parameters:
     b_l: float
     c_theta: float = 0.0
     name: str = field(default="unnamed", compare=False)
+    #: A lower-disc law other than eq. (4) (with its base fields equal to the set's), e.g. an
+    #: extended model's :class:`ExtendedStribeck`; see :meth:`with_lower_friction`.
+    lower_law: ExtendedStribeck | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         for key in UNITS:
@@ -357,6 +401,12 @@ class Parameters:
             )
         if abs(self.db_u) > self.b_u:
             raise ValueError(f"|db_u| = {abs(self.db_u)} exceeds b_u = {self.b_u}")
+        if self.lower_law is not None:
+            stale = [key for key in _LOWER_FIELDS
+                     if getattr(self.lower_law, key) != getattr(self, key)]
+            if stale:
+                raise ValueError(f"the lower law's {stale} differ from the parameter set's: "
+                                 "use with_lower_friction")
 
     # -- friction laws -----------------------------------------------------------------------
     @property
@@ -365,9 +415,17 @@ class Parameters:
         return AsymmetricCoulombViscous(self.T_su, self.dT_su, self.b_u, self.db_u)
 
     @property
-    def lower_friction(self) -> StribeckViscous:
-        """``T_fl`` (eq. 4)."""
+    def lower_friction(self) -> StribeckViscous | ExtendedStribeck:
+        """``T_fl`` (eq. 4, or the set's ``lower_law``)."""
+        if self.lower_law is not None:
+            return self.lower_law
         return StribeckViscous(self.T_sl, self.T_cl, self.omega_sl, self.delta_sl, self.b_l)
+
+    def with_lower_friction(self, law: StribeckViscous | ExtendedStribeck) -> Parameters:
+        """The set with ``law`` on the lower disc (its eq. 4 fields copied into the set)."""
+        base = {key: float(getattr(law, key)) for key in _LOWER_FIELDS}
+        extended = law if isinstance(law, ExtendedStribeck) else None
+        return dataclasses.replace(self, **base, lower_law=extended)
 
     # -- (de)serialisation -------------------------------------------------------------------
     def replace(self, **changes: float | str) -> Parameters:
@@ -432,6 +490,10 @@ class Parameters:
             return cls.from_dict(data, name=None)
         except ValueError as err:
             raise ValueError(f"{path}: {err}") from None
+
+
+#: The fields of eq. (4), shared by the lower laws and :class:`Parameters`.
+_LOWER_FIELDS = ("T_sl", "T_cl", "omega_sl", "delta_sl", "b_l")
 
 
 #: Table 1 of the paper (20.5 N normal force at the brake, 25-30 degC, ondina oil 68).

@@ -8,7 +8,11 @@ Every orbit is a fixed point of a return map of the exact event-driven simulator
 break-away of the lower disc to the next, a slip orbit of the two-dimensional Poincare map. The
 branches of these fixed points are followed in ``u_c`` through the folds and the grazing orbits
 (touching ``omega_l = 0``), where the two families meet; the Floquet multipliers are the
-eigenvalues of the maps' Jacobians, which include the saltation at every mode switch.
+eigenvalues of the maps' Jacobians, which include the saltation at every mode switch. A lower
+friction law with internal states that act (a memory's lagged velocity, a dwell-time rise:
+``periodic_states()`` of :class:`stickslip.model.ExtendedStribeck`) adds them to the unknowns
+of both maps and to the linearisation of the equilibria; a law whose orbits cannot be periodic
+in the state (friction depending on the angle) raises ``NotImplementedError``.
 
 Modules, in the order a diagram is made:
 

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..results import ORBIT_SLIP, ORBIT_STICK_SLIP, ORBIT_WORDS
-from .following import BranchPoint, Segment, follow, hopf_end
+from .following import BranchPoint, Segment, follow, hopf_end, stick_slip_point
 from .maps import FloatArray, Shooting
 from .starts import from_hopf, from_seed, slip_from_grazing, stick_slip_from_grazing
 
@@ -83,7 +83,7 @@ class _BranchSearch:
                                        ) is not None:
             last = path[-1].points[-1]
             u_h, omega_h, _ = self.hopfs[k]
-            path[-1].points.append(hopf_end(u_h, omega_h, last))
+            path[-1].points.append(hopf_end(u_h, omega_h, sh.maps.steady(omega_h), last))
             path[-1].hopf_u = u_h
             self.reached_hopf.add(k)
 
@@ -217,6 +217,16 @@ def _hermite_extremum(s0: float, s1: float, u0: float, u1: float, d0: float, d1:
     return s0 + x * h, a + b * x + c * x**2 + d * x**3
 
 
+def _common_unknowns(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Two orbits' unknowns in the same space: across a grazing junction a slip orbit's
+    ``(w, m, z, u)`` loses ``m`` beside a stick-slip orbit's ``(w, z, u)``."""
+    if a.size > b.size:
+        return stick_slip_point(a), b
+    if b.size > a.size:
+        return a, stick_slip_point(b)
+    return a, b
+
+
 def turning_points(paths: list[list[Segment]]) -> list[dict[str, Any]]:
     """Turning points in u_c along each path: at a grazing corner (discontinuous fold) or
     inside a segment (smooth fold, refined by Hermite interpolation).
@@ -246,14 +256,15 @@ def turning_points(paths: list[list[Segment]]) -> list[dict[str, Any]]:
                               "type": "discontinuous fold", "grazing": True,
                               "segments": (before, after), "point": pb})
                 continue
-            # Smooth fold between seq[k-1] and seq[k+1]: where t_U changes sign.
-            U = sb.points[ib].y.size - 1
+            # Smooth fold between seq[k-1] and seq[k+1]: where t_U (u_c, the last unknown)
+            # changes sign.
             pts = [sa.points[ia], pb, sc.points[ic]]
-            j = 0 if pts[0].tangent[U] * pts[1].tangent[U] <= 0 else 1
+            j = 0 if pts[0].tangent[-1] * pts[1].tangent[-1] <= 0 else 1
             p0, p1 = pts[j], pts[j + 1]
-            ds = float(np.linalg.norm(p1.y - p0.y))
-            s_star, u_star = _hermite_extremum(0.0, ds, p0.y[U], p1.y[U], p0.tangent[U],
-                                               p1.tangent[U])
+            y0, y1 = _common_unknowns(p0.y, p1.y)
+            ds = float(np.linalg.norm(y1 - y0))
+            s_star, u_star = _hermite_extremum(0.0, ds, y0[-1], y1[-1], p0.tangent[-1],
+                                               p1.tangent[-1])
             f = s_star / ds if ds else 0.0
             folds.append({"u_c": u_star,
                           "omega_max": p0.ret.omega_l[1] + f * (p1.ret.omega_l[1]

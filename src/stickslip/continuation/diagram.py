@@ -33,6 +33,7 @@ evaluations, each one period of the compiled event-driven flow: about a second
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -179,7 +180,8 @@ def _iso_rows(segment: list[dict], name: str) -> list[dict]:
             for r in segment]
 
 
-def _orbit_row(name: str, kind: str, p: BranchPoint, mark: str = "") -> dict:
+def _orbit_row(name: str, kind: str, p: BranchPoint, mark: str = "",
+               state_names: tuple[str, ...] = ()) -> dict:
     r = p.ret
     mult = max((abs(m) for m in p.multipliers), default=math.nan)
     period = r.period
@@ -188,11 +190,15 @@ def _orbit_row(name: str, kind: str, p: BranchPoint, mark: str = "") -> dict:
                stick_fraction=0.0 if p.hopf else r.stick_time / period, orbit=kind,
                mark=mark)
     row["section_omega_u"] = float(p.y[0])
-    row["section_omega_l"] = 0.0 if p.y.size == 2 else max(float(p.y[1]), 0.0)
+    row["section_omega_l"] = 0.0 if kind == ORBIT_STICK_SLIP else max(float(p.y[1]), 0.0)
+    # The friction states on the section (before u_c, the last unknown).
+    z = p.y[-1 - len(state_names):-1]
+    row.update({f"section_{n}": float(v) for n, v in zip(state_names, z, strict=True)})
     return row
 
 
-def _periodic_rows(paths: list[list[Segment]]) -> tuple[list[dict], dict[str, dict[str, Any]]]:
+def _periodic_rows(paths: list[list[Segment]], state_names: tuple[str, ...] = ()
+                   ) -> tuple[list[dict], dict[str, dict[str, Any]]]:
     """Name the segments p1, p2, ... in the order followed; their rows and their entries of
     ``points.json``'s ``branches``."""
     rows: list[dict] = []
@@ -204,7 +210,8 @@ def _periodic_rows(paths: list[list[Segment]]) -> tuple[list[dict], dict[str, di
             number += 1
             for pt in seg.points:
                 rows.append(_orbit_row(seg.name, seg.kind, pt,
-                                       "grazing" if pt.grazing else ("hopf" if pt.hopf else "")))
+                                       "grazing" if pt.grazing else ("hopf" if pt.hopf else ""),
+                                       state_names))
             us = [pt.y[-1] for pt in seg.points]
             branches[seg.name] = {"kind": KIND_PERIODIC, "orbit": seg.kind, "start": seg.start,
                                   "end": seg.end, "points": len(seg.points),
@@ -431,8 +438,11 @@ def bifurcation_diagram(params: Parameters, settings: ContinuationSettings | Non
         return any(lo <= u <= hi for lo, hi in las)
 
     rows = _equilibrium_rows(params, s, u_E, hopfs, set_stable)
-    orbit_rows, branches = _periodic_rows(paths)
-    table = pd.DataFrame(rows + orbit_rows)[list(DIAGRAM_COLUMNS)]
+    law = params.lower_friction
+    state_names = tuple(law.state_names[i] for i in shooting.maps.states)
+    orbit_rows, branches = _periodic_rows(paths, state_names)
+    table = pd.DataFrame(rows + orbit_rows)[[*DIAGRAM_COLUMNS,
+                                             *(f"section_{n}" for n in state_names)]]
 
     points: dict[str, Any] = {"parameter_set": params.name, "units": dict(POINT_UNITS)}
     points["A"] = _point_A(table, u_E, s)
@@ -448,6 +458,13 @@ def bifurcation_diagram(params: Parameters, settings: ContinuationSettings | Non
                                                 "omega_h1", "omega_h2")
     }
     points["parameters"] = params.to_dict()
+    points["friction_states"] = list(state_names)
+    if params.lower_law is not None:
+        points["lower_friction"] = {"law": type(law).__name__, **dataclasses.asdict(law)}
+    if state_names:
+        notes = [*notes, "the checks (criterion 10) take the steady friction curve T_c and "
+                 "leave out the friction states; B and C here are from the linearisation with "
+                 "them"]
     points["settings"] = s.to_dict()
     # The cost in map evaluations, not seconds: identical inputs give identical results (the
     # time is in the log and the rule's benchmark file).

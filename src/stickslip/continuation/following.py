@@ -2,8 +2,9 @@
 solutions of one fixed-point system of :mod:`stickslip.continuation.maps`.
 
 A branch is the curve ``P_s(w; u) - w = 0`` in ``(w, u)`` (stick-slip orbits) or
-``P(w, m; u) - (w, m) = 0`` in ``(w, m, u)`` (slip orbits). :func:`follow` steps along it from
-its first orbits; each step is made of four named pieces:
+``P(w, m; u) - (w, m) = 0`` in ``(w, m, u)`` (slip orbits); a friction law's acting states
+``z`` join the unknowns before ``u`` (:mod:`stickslip.continuation.maps`). :func:`follow`
+steps along it from its first orbits; each step is made of four named pieces:
 
 1. **predictor** (:func:`predict`): an Euler step of length ``ds`` along the tangent (the null
    vector of the Jacobian);
@@ -299,9 +300,11 @@ def grazing_near(slip: SlipSystem, near: BranchPoint) -> BranchPoint | None:
     return _grazing(solve_at_fixed(slip, y, t_skip, 1, near.tangent))
 
 
-def grazing_ahead(slip: SlipSystem, seg: Segment, reach: float) -> BranchPoint | None:
+def grazing_ahead(shooting: Shooting, seg: Segment, reach: float) -> BranchPoint | None:
     """When the stick time of a stick-slip branch heads to 0 within the next step (of length
-    ``reach``), the grazing orbit there (a slip orbit with m = 0), or None."""
+    ``reach``), the grazing orbit there (a slip orbit with m = 0), or None; also None when the
+    stick-slip branch goes on past the grazing voltage (:func:`_goes_on_beyond`)."""
+    slip = shooting.slip
     if len(seg.points) < 2:
         return None
     p, q = seg.points[-1], seg.points[-2]
@@ -313,7 +316,7 @@ def grazing_ahead(slip: SlipSystem, seg: Segment, reach: float) -> BranchPoint |
     remaining = b / (a - b) * dist
     if remaining > reach and p.ret.stick_time > 1e-3 * p.ret.period:
         return None
-    y = np.array([p.y[0], 0.0, p.y[1]])
+    y = slip_point(p.y)
     t_skip = 0.2 * p.ret.period
     slip.near(p.ret)
     J = jacobian_at(slip, y, t_skip)
@@ -324,25 +327,55 @@ def grazing_ahead(slip: SlipSystem, seg: Segment, reach: float) -> BranchPoint |
         return None
     yg, ret, Fg = res
     # Ahead of the last point, and not far.
-    ahead = np.array([yg[0], yg[2]]) - p.y
+    ahead = stick_slip_point(yg) - p.y
     if float(ahead @ p.tangent) <= 0 or np.linalg.norm(ahead) > 3 * max(remaining, 1e-3):
         return None
-    return _grazing(converged_point(slip, yg, ret, Fg, t_skip, None))
+    g = converged_point(slip, yg, ret, Fg, t_skip, None)
+    if g is None or _goes_on_beyond(shooting.stick, g, p, t_skip):
+        return None
+    return _grazing(g)
+
+
+def _goes_on_beyond(stick: FixedPointSystem, g: BranchPoint, last: BranchPoint,
+                    t_skip: float) -> bool:
+    """Whether a stick-slip orbit beside ``last`` still exists a little beyond the grazing
+    voltage of ``g`` (half the remaining distance in u_c further): then the branch passes the
+    grazing voltage and turns in a fold before it grazes (a dwell-time stiction can do this:
+    its stick time collapses near the fold), and ``g`` is not its end."""
+    y = last.y.copy()
+    y[-1] = g.y[-1] + 0.5 * (g.y[-1] - last.y[-1])
+    stick.near(last.ret)
+    beyond = solve_at_fixed(stick, y, t_skip, stick.U, None)
+    return beyond is not None and beyond.ret.stick_time > 0.5 * last.ret.stick_time
+
+
+def slip_point(y: FloatArray) -> FloatArray:
+    """A stick-slip system's unknowns ``(w, z, u)`` as the slip system's at ``m = 0`` (the
+    grazing orbit both families share)."""
+    return np.insert(y, 1, 0.0)
+
+
+def stick_slip_point(y: FloatArray) -> FloatArray:
+    """A slip system's unknowns ``(w, m, z, u)`` without ``m``: the stick-slip system's."""
+    return np.delete(y, 1)
 
 
 def as_stick_slip_end(last: BranchPoint, grazing: BranchPoint) -> BranchPoint:
     """The grazing orbit (a slip-system point) as the end point of the stick-slip branch whose
     last orbit is ``last`` (its Jacobian, tangent and multipliers: the stick-slip side's)."""
-    return BranchPoint(y=np.array([grazing.y[0], grazing.y[2]]), ret=grazing.ret, J=last.J,
+    return BranchPoint(y=stick_slip_point(grazing.y), ret=grazing.ret, J=last.J,
                        tangent=last.tangent, multipliers=last.multipliers, grazing=True,
                        twin=grazing)
 
 
-def hopf_end(u_h: float, omega_h: float, like: BranchPoint) -> BranchPoint:
-    """The Hopf point itself as the zero-amplitude end of a slip branch."""
-    y = np.array([omega_h, omega_h, u_h])
+def hopf_end(u_h: float, omega_h: float, z_h: tuple[float, ...], like: BranchPoint
+             ) -> BranchPoint:
+    """The Hopf point itself (friction states ``z_h``, the equilibrium's) as the
+    zero-amplitude end of a slip branch."""
+    y = np.array([omega_h, omega_h, *z_h, u_h])
     ret = MapReturn(w=omega_h, m=omega_h, period=like.ret.period, stuck=False, ok=True,
-                    stick_time=0.0, omega_l=(omega_h, omega_h), omega_u=(omega_h, omega_h))
+                    stick_time=0.0, omega_l=(omega_h, omega_h), omega_u=(omega_h, omega_h),
+                    z=tuple(z_h))
     return BranchPoint(y=y, ret=ret, J=like.J, tangent=like.tangent,
                        multipliers=like.multipliers, hopf=True)
 
@@ -375,8 +408,7 @@ def accept(shooting: Shooting, system: FixedPointSystem, seg: Segment, previous:
     if slip and at_hopf(seg, s):
         return "hopf"
     if not slip:
-        g = grazing_ahead(shooting.slip, seg,
-                          min(s.ds_max, resolution_step(nxt.tangent, U, s)))
+        g = grazing_ahead(shooting, seg, min(s.ds_max, resolution_step(nxt.tangent, U, s)))
         if g is not None:
             seg.points.append(as_stick_slip_end(seg.points[-1], g))
             return "grazing"

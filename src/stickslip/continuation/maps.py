@@ -16,6 +16,17 @@ next, through the slip arc and the stick phase), and a slip orbit a fixed point 
 two-dimensional Poincare map ``(w, m) -> P(w, m; u_c)`` on ``Sigma``. A grazing orbit is a slip
 orbit with ``m = 0``: the two families share the point ``(w, 0)``.
 
+Friction states
+---------------
+A lower law with internal states that act (``periodic_states()``: a memory's lagged velocity
+``v_f``, a dwell-time stiction's rise ``z_d``) adds them to the section's coordinates: the
+break-away set becomes a surface ``T_req,l = T_cl(0+; z)``, on which ``alpha`` follows from
+``(w, z)``, and ``Sigma`` is coordinatised by ``(w, m, z)``. During a stick the states keep
+evolving (a memory decays, a dwell rises), so the stick phase no longer collapses them: the
+break-away map keeps its dimension ``1 + len(z)`` and its multipliers are the eigenvalues of
+its Jacobian in ``(w, z)``. A law whose orbits cannot be periodic in the state (friction
+depending on the angle) is refused with ``NotImplementedError``.
+
 Maps
 ----
 Both maps are flows of the exact event-driven simulator (:func:`stickslip.simulate.flow`):
@@ -75,6 +86,7 @@ class MapReturn:
     stick_time: float  # time the lower disc stuck [s]
     omega_l: tuple[float, float]  # (min, max) on the way
     omega_u: tuple[float, float]
+    z: tuple[float, ...] = ()  # the lower law's acting friction states at the return
 
 
 #: Sigma: the local minima of omega_l.
@@ -89,36 +101,60 @@ class ReturnMaps:
         self.params = params
         self.settings = settings
         self.law = params.lower_friction
-        if self.law.n_states:
-            raise NotImplementedError("the continuation needs a lower friction law without "
-                                      "internal states (its break-away set is then a curve)")
-        self.hi = float(self.law.static_limits()[1])
+        try:
+            #: The law's internal states that act (indices into its ``z``): unknowns of the
+            #: section besides ``(w, m)``.
+            self.states: tuple[int, ...] = (self.law.periodic_states() if self.law.n_states
+                                             else ())
+        except ValueError as err:
+            raise NotImplementedError(f"no periodic orbits to follow: {err}") from None
         self.evaluations = 0
         self.max_step = settings.max_step or stable_max_step(params)
 
-    def start(self, w: float, m: float) -> State:
-        """The point ``(w, m)`` of Sigma, lower disc slipping forwards."""
+    def friction_states(self, z: npt.ArrayLike) -> tuple[float, ...]:
+        """The law's whole state vector with the acting ``states`` set to ``z`` (the others
+        at rest); ``()`` for a law without states."""
+        full = np.zeros(self.law.n_states)
+        full[list(self.states)] = z
+        return tuple(float(v) for v in full)
+
+    def steady(self, omega: float) -> tuple[float, ...]:
+        """The acting states in steady slip at ``omega`` (an equilibrium's)."""
+        if not self.states:
+            return ()
+        return tuple(float(self.law.steady_states(omega)[i]) for i in self.states)
+
+    def acting(self, state: State) -> tuple[float, ...]:
+        """The acting states of ``state``."""
+        return tuple(state.z_l[i] for i in self.states)
+
+    def start(self, w: float, m: float, z: npt.ArrayLike = ()) -> State:
+        """The point ``(w, m, z)`` of Sigma, lower disc slipping forwards."""
         p = self.params
         k, c = p.k_theta, p.c_theta
+        z_l = self.friction_states(z)
         if m == 0.0:
-            alpha = (c * w - self.hi) / k
+            # The break-away set: T_req,l = T_cl(0+) of the states (a memory's lagged
+            # velocity, the dwell's rise) at the break-away.
+            hi = float(self.law.static_limits(0.0, z_l or None)[1])
+            alpha = (c * w - hi) / k
             # Make sure the kernel sees T_req >= T_cl(0+): the disc starts slipping, not stuck.
             for _ in range(8):
-                if -(k * alpha + c * (0.0 - w)) >= self.hi:
+                if -(k * alpha + c * (0.0 - w)) >= hi:
                     break
                 alpha = np.nextafter(alpha, -np.inf)
         else:
-            alpha = (c * (w - m) - float(self.law.slip_torque(m, 1))) / k
-        return State(alpha=float(alpha), omega_u=float(w), omega_l=float(m), mode_l=1)
+            alpha = (c * (w - m) - float(self.law.slip_torque(m, 1, 0.0, z_l or None))) / k
+        return State(alpha=float(alpha), omega_u=float(w), omega_l=float(m), z_l=z_l, mode_l=1)
 
-    def _flow(self, w: float, m: float, u: float, t_skip: float, virtual: bool,
-              gate: float) -> MapReturn:
+    def _flow(self, w: float, m: float, z: npt.ArrayLike, u: float, t_skip: float,
+              virtual: bool, gate: float) -> MapReturn:
         """One return: flows on past minima of omega_l above ``gate`` (local minima of the
         slip phase that are not the orbit's lowest point: an orbit of a sharp Stribeck curve
         may wiggle)."""
         self.evaluations += 1
         s = self.settings
-        state, t0, skip = self.start(w, m), 0.0, t_skip
+        state, t0, skip = self.start(w, m, z), 0.0, t_skip
         stick, lo, hi, lo_u, hi_u = 0.0, math.inf, -math.inf, math.inf, -math.inf
         while True:
             r = flow(self.params, u, state, t0=t0, t_end=s.t_return_max,
@@ -136,28 +172,31 @@ class ReturnMaps:
         return MapReturn(
             w=r.state.omega_u, m=0.0 if stuck else r.state.omega_l, period=r.t, stuck=stuck,
             ok=r.success and r.stopped_by != "t_end", stick_time=stick, omega_l=(lo, hi),
-            omega_u=(lo_u, hi_u),
+            omega_u=(lo_u, hi_u), z=self.acting(r.state),
         )
 
-    def breakaway(self, w: float, u: float, t_skip: float, gate: float = math.inf
-                  ) -> MapReturn:
-        """P_s: from the break-away set to the next forward break-away (or a return to Sigma
-        at a minimum of omega_l below ``gate`` without a stick, ``stuck = False``)."""
-        return self._flow(w, 0.0, u, t_skip, virtual=False, gate=gate)
+    def breakaway(self, w: float, u: float, t_skip: float, gate: float = math.inf,
+                  z: npt.ArrayLike = ()) -> MapReturn:
+        """P_s: from the break-away set (friction states ``z``) to the next forward break-away
+        (or a return to Sigma at a minimum of omega_l below ``gate`` without a stick,
+        ``stuck = False``)."""
+        return self._flow(w, 0.0, z, u, t_skip, virtual=False, gate=gate)
 
-    def poincare(self, w: float, m: float, u: float, t_skip: float, gate: float = math.inf
-                 ) -> MapReturn:
+    def poincare(self, w: float, m: float, u: float, t_skip: float, gate: float = math.inf,
+                 z: npt.ArrayLike = ()) -> MapReturn:
         """P with the lower disc held in forward slip (the true flow while omega_l > 0); the
         return is the next minimum of omega_l below ``gate``."""
-        return self._flow(w, m, u, t_skip, virtual=True, gate=gate)
+        return self._flow(w, m, z, u, t_skip, virtual=True, gate=gate)
 
 
-def section_state(params: Parameters, omega_u: float, omega_l: float) -> State:
-    """The state of ``Sigma`` with ``omega_u`` and ``omega_l >= 0`` (columns ``section_omega_u``,
-    ``section_omega_l`` of ``continuation.csv``), lower disc slipping forwards: from it one
-    period of the orbit is a flow to the next forward break-away (stick-slip orbits) or the
-    next minimum of ``omega_l``."""
-    return ReturnMaps(params, ContinuationSettings()).start(float(omega_u), float(omega_l))
+def section_state(params: Parameters, omega_u: float, omega_l: float,
+                  z: npt.ArrayLike = ()) -> State:
+    """The state of ``Sigma`` with ``omega_u``, ``omega_l >= 0`` and the acting friction states
+    ``z`` (columns ``section_omega_u``, ``section_omega_l`` and ``section_<state>`` of
+    ``continuation.csv``), lower disc slipping forwards: from it one period of the orbit is a
+    flow to the next forward break-away (stick-slip orbits) or the next minimum of
+    ``omega_l``."""
+    return ReturnMaps(params, ContinuationSettings()).start(float(omega_u), float(omega_l), z)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -167,46 +206,31 @@ class FixedPointSystem:
     """What the two systems share: the maps, and the ``gate``: returns at minima of omega_l
     above it are passed by (set by ``near`` from an orbit nearby).
 
-    A system has a ``kind`` (of orbit), ``dim`` unknowns ``y`` (``y[U]`` is u_c), and gives
-    ``residual(y, t_skip)``, ``jacobian(y, F0, t_skip)`` and ``multipliers(J)``.
+    A system has a ``kind`` (of orbit), ``dim`` unknowns ``y`` (``y[U]``, the last, is u_c;
+    before it the acting friction states ``z``, ``y[Z]``), and gives ``residual(y, t_skip)``,
+    ``jacobian(y, F0, t_skip)`` and ``multipliers(J)``.
     """
 
     kind: str
-    dim: int
-    U: int
+    #: Unknowns of the orbit on the section before the friction states.
+    n_section: int
 
     def __init__(self, maps: ReturnMaps) -> None:
         self.maps = maps
         self.gate = math.inf
+        self.dim = self.n_section + len(maps.states) + 1
+        self.U = self.dim - 1
+        self.Z = slice(self.n_section, self.U)
 
-
-class StickSlipSystem(FixedPointSystem):
-    """``G(w, u) = P_s(w; u) - w = 0``; unknowns ``y = (w, u)``."""
-
-    kind = ORBIT_STICK_SLIP
-    dim = 2
-    U = 1
-
-    def near(self, ret: MapReturn) -> None:
-        """Set the gate from an orbit nearby: only a minimum in the lowest quarter of it
-        counts as a return without stick (an arc that just misses omega_l = 0)."""
-        self.gate = 0.25 * ret.omega_l[1]
-
-    def residual(self, y: FloatArray, t_skip: float) -> tuple[FloatArray | None, MapReturn]:
-        """``G(y)``, or None if the return is not a break-away; and the return."""
-        r = self.maps.breakaway(y[0], y[1], t_skip, self.gate)
-        if not (r.ok and r.stuck):
-            return None, r
-        return np.array([r.w - y[0]]), r
-
-    def jacobian(self, y: FloatArray, F0: FloatArray, t_skip: float) -> FloatArray | None:
-        """``dG/dy`` (1x2) by finite differences from ``F0 = G(y)``; None if no neighbour
-        sticks."""
+    def _jacobian(self, y: FloatArray, F0: FloatArray, t_skip: float, backward: bool
+                  ) -> FloatArray | None:
+        """``dF/dy`` by forward differences from ``F0 = F(y)`` (``backward``: a column whose
+        forward neighbour has no return is taken backwards); None if a neighbour fails."""
         h = self.maps.settings.fd_step
-        J = np.empty((1, 2))
-        for i in range(2):
+        J = np.empty((self.dim - 1, self.dim))
+        for i in range(self.dim):
             d = h * max(1.0, abs(y[i]))
-            for sign in (1.0, -1.0):  # forward; backward if the forward point does not stick
+            for sign in (1.0, -1.0) if backward else (1.0,):
                 yy = y.copy()
                 yy[i] += sign * d
                 F, _ = self.residual(yy, t_skip)
@@ -217,19 +241,45 @@ class StickSlipSystem(FixedPointSystem):
                 return None
         return J
 
-    @staticmethod
-    def multipliers(J: FloatArray) -> tuple[complex, ...]:
-        """The nontrivial Floquet multiplier ``dP_s/dw``."""
-        # Trivial 1 and the 0 of the stick phase left out: the one nontrivial multiplier.
-        return (complex(J[0, 0] + 1.0),)
+    def multipliers(self, J: FloatArray) -> tuple[complex, ...]:
+        """The nontrivial Floquet multipliers, the eigenvalues of ``dP/d(section)``, largest
+        modulus first."""
+        ev = np.linalg.eigvals(J[:, :self.U] + np.eye(self.U))
+        return tuple(complex(v) for v in sorted(ev, key=lambda z: -abs(z)))
+
+
+class StickSlipSystem(FixedPointSystem):
+    """``G(w, z, u) = P_s(w, z; u) - (w, z) = 0``; unknowns ``y = (w, z..., u)``.
+
+    For the paper's laws ``z`` is empty and the one nontrivial multiplier is ``dP_s/dw`` (the
+    trivial 1 and the 0 of the stick phase left out); a law's friction states add theirs."""
+
+    kind = ORBIT_STICK_SLIP
+    n_section = 1
+
+    def near(self, ret: MapReturn) -> None:
+        """Set the gate from an orbit nearby: only a minimum in the lowest quarter of it
+        counts as a return without stick (an arc that just misses omega_l = 0)."""
+        self.gate = 0.25 * ret.omega_l[1]
+
+    def residual(self, y: FloatArray, t_skip: float) -> tuple[FloatArray | None, MapReturn]:
+        """``G(y)``, or None if the return is not a break-away; and the return."""
+        r = self.maps.breakaway(y[0], y[self.U], t_skip, self.gate, y[self.Z])
+        if not (r.ok and r.stuck):
+            return None, r
+        return np.array([r.w - y[0], *np.subtract(r.z, y[self.Z])]), r
+
+    def jacobian(self, y: FloatArray, F0: FloatArray, t_skip: float) -> FloatArray | None:
+        """``dG/dy`` by finite differences from ``F0 = G(y)``, backwards where the forward
+        neighbour does not stick; None if neither does."""
+        return self._jacobian(y, F0, t_skip, backward=True)
 
 
 class SlipSystem(FixedPointSystem):
-    """``F(w, m, u) = P(w, m; u) - (w, m) = 0``; unknowns ``y = (w, m, u)``."""
+    """``F(w, m, z, u) = P(w, m, z; u) - (w, m, z) = 0``; unknowns ``y = (w, m, z..., u)``."""
 
     kind = ORBIT_SLIP
-    dim = 3
-    U = 2
+    n_section = 2
 
     def near(self, ret: MapReturn) -> None:
         """Set the gate from an orbit nearby: the return is the next minimum of omega_l in
@@ -238,32 +288,15 @@ class SlipSystem(FixedPointSystem):
 
     def residual(self, y: FloatArray, t_skip: float) -> tuple[FloatArray | None, MapReturn]:
         """``F(y)``, or None if there is no return; and the return."""
-        r = self.maps.poincare(y[0], y[1], y[2], t_skip, self.gate)
+        r = self.maps.poincare(y[0], y[1], y[self.U], t_skip, self.gate, y[self.Z])
         if not r.ok:
             return None, r
-        return np.array([r.w - y[0], r.m - y[1]]), r
+        return np.array([r.w - y[0], r.m - y[1], *np.subtract(r.z, y[self.Z])]), r
 
     def jacobian(self, y: FloatArray, F0: FloatArray, t_skip: float) -> FloatArray | None:
-        """``dF/dy`` (2x3) by forward differences from ``F0 = F(y)``; None if a neighbour has
-        no return."""
-        h = self.maps.settings.fd_step
-        J = np.empty((2, 3))
-        for i in range(3):
-            d = h * max(1.0, abs(y[i]))
-            yy = y.copy()
-            yy[i] += d
-            F, _ = self.residual(yy, t_skip)
-            if F is None:
-                return None
-            J[:, i] = (F - F0) / d
-        return J
-
-    @staticmethod
-    def multipliers(J: FloatArray) -> tuple[complex, ...]:
-        """The two nontrivial Floquet multipliers, the eigenvalues of ``dP/d(w, m)``, largest
-        modulus first."""
-        ev = np.linalg.eigvals(J[:, :2] + np.eye(2))
-        return tuple(complex(v) for v in sorted(ev, key=lambda z: -abs(z)))
+        """``dF/dy`` by forward differences from ``F0 = F(y)``; None if a neighbour has no
+        return."""
+        return self._jacobian(y, F0, t_skip, backward=False)
 
 
 @dataclass(frozen=True, slots=True)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..simulate import flow, simulate
 from ..thresholds import jacobian
-from .following import BranchPoint, converged_point, correct, solve_at_fixed
+from .following import BranchPoint, converged_point, correct, solve_at_fixed, stick_slip_point
 from .maps import Shooting, null_vector
 
 
@@ -37,7 +37,9 @@ def from_hopf(shooting: Shooting, u_h: float, omega_h: float) -> BranchPoint | N
     phase = -np.conj(v_l) / abs(v_l)  # where Re(v_l e^{i phi}) = -|v_l|: omega_l minimal
     w0 = omega_h + eps * float((v[1] * phase).real)
     m0 = omega_h - amp
-    y = np.array([w0, m0, u_h])
+    # The friction states (components 3... of the eigenvector) on the same small orbit.
+    z0 = np.add(shooting.maps.steady(omega_h), eps * (v[3:] * phase).real)
+    y = np.array([w0, m0, *z0, u_h])
     period = 2 * math.pi / freq
     t_skip = 0.25 * period
     slip.gate = omega_h  # the minimum of a small orbit lies below omega_eq
@@ -62,7 +64,7 @@ def from_seed(shooting: Shooting, u: float) -> BranchPoint | None:
     if r.stopped_by != "switch":
         return None
     period = float(np.diff(ba[-3:]).mean())
-    y = np.array([r.state.omega_u, u])
+    y = np.array([r.state.omega_u, *shooting.maps.acting(r.state), u])
     t_skip = 0.2 * period
     stick.gate = math.inf
     return solve_at_fixed(stick, y, t_skip, 1, None)
@@ -73,14 +75,14 @@ def stick_slip_from_grazing(shooting: Shooting, g: BranchPoint) -> list[BranchPo
     point): ``g`` itself as a stick-slip point, then the first converged stick-slip orbit;
     None if none converges."""
     stick = shooting.stick
-    w, u = float(g.y[0]), float(g.y[2])
-    # The stick side is where the virtual return dips below 0: -grad of P_m in (w, u).
-    n = -np.array([g.J[1, 0], g.J[1, 2]])
+    y_g = stick_slip_point(g.y)
+    # The stick side is where the virtual return dips below 0: -grad of P_m in (w, z, u).
+    n = -stick_slip_point(g.J[1])
     n /= np.linalg.norm(n)
     t_skip = 0.2 * g.ret.period
     stick.near(g.ret)
     for delta in (1e-4, 1e-3, 1e-5):
-        y_in = np.array([w, u]) + delta * n
+        y_in = y_g + delta * n
         F, _ = stick.residual(y_in, t_skip)
         if F is None:
             continue
@@ -92,7 +94,7 @@ def stick_slip_from_grazing(shooting: Shooting, g: BranchPoint) -> list[BranchPo
             t = -t
         # Step along the branch into the stick side and correct.
         ds = max(10 * delta, 1e-3)
-        y_pred = np.array([w, u]) + ds * t
+        y_pred = y_g + ds * t
         res = correct(stick, y_pred, J, t_skip, (t, y_pred))
         if res is None:
             continue
@@ -102,7 +104,7 @@ def stick_slip_from_grazing(shooting: Shooting, g: BranchPoint) -> list[BranchPo
             continue
         # The grazing orbit as a stick-slip point: its multiplier is the stick-slip side's
         # limit, taken from the next point.
-        first = BranchPoint(y=np.array([g.y[0], g.y[2]]), ret=g.ret, J=pt.J,
+        first = BranchPoint(y=y_g, ret=g.ret, J=pt.J,
                             tangent=pt.tangent, multipliers=pt.multipliers, grazing=True,
                             twin=g)
         return [first, pt]

@@ -103,9 +103,10 @@ steady-state runs' logged voltages and put through the experiment's own analysis
 boundary, the co-existence voltages, ``omega_max``, ``omega_min`` and the period per run,
 before and after. A **held-out prediction** does the same with both models fitted on the
 identification runs only. The extended model's bifurcation diagram in ``u_c`` is computed by
-simulation (a quasi-static sweep up and down plus runs from rest, and point E refined by
-bisection): path following (:mod:`stickslip.continuation`) needs a friction law without
-internal states.
+path following (:mod:`stickslip.continuation`, its friction states among the unknowns of the
+return maps, :func:`extended_diagram`); where its orbits are not periodic in the state
+(position-dependent friction) by simulation (a quasi-static sweep up and down, and point E
+refined by bisection), with the reason in ``extended_diagram.why_not_path_following``.
 
 Modules
 -------
@@ -147,6 +148,7 @@ from .fitting import (
 from .gain import (
     SimulationModel,
     diagram_errors,
+    extended_diagram,
     simulate_runs,
     simulated_experiment,
     simulation_model,
@@ -164,8 +166,8 @@ __all__ = [
     "UNEXPLAINED", "ConditionDiscrepancy", "Diagnosis", "DiscrepancySettings", "Fit", "Fitter",
     "Location", "Model", "Observations", "SimulationModel", "Test", "analyse",
     "classify_phases", "cluster_covariance", "constrained_lstsq", "constraints", "design",
-    "diagnose", "diagram_errors", "extension_parameters", "held_entries", "locate",
-    "lstsq_scaled", "observations", "run_condition",
+    "diagnose", "diagram_errors", "extended_diagram", "extension_parameters", "held_entries",
+    "locate", "lstsq_scaled", "observations", "run_condition",
     "simulate_runs", "simulated_experiment", "simulation_model", "sweep_diagram",
     "undetermined_parameters", "valid_model", "write_outputs",
 ]

@@ -34,7 +34,13 @@ from .candidates import (
 )
 from .evidence import write_figure_data
 from .fitting import NUISANCE_UNITS, PAPER_PARAMETERS, Fit, Fitter
-from .gain import SimulationModel, diagram_errors, simulated_experiment, sweep_diagram, valid_model
+from .gain import (
+    SimulationModel,
+    diagram_errors,
+    extended_diagram,
+    simulated_experiment,
+    valid_model,
+)
 from .localization import Location, locate
 from .observations import BLOCKS, curve_terms, observations
 from .selection import Diagnosis, diagnose, held_entries, undetermined_parameters
@@ -223,15 +229,16 @@ def _curve_sentence(d: Diagnosis) -> str:
 def analyse(condition: Condition, identified: Parameters, experiment_table: pd.DataFrame,
             experiment_summary: Mapping[str, Any], E_identified: float | None = None,
             settings: DiscrepancySettings | None = None, *,
-            held: Mapping[str, float | Mapping[str, Any]] | None = None
-            ) -> ConditionDiscrepancy:
+            held: Mapping[str, float | Mapping[str, Any]] | None = None,
+            continuation: Mapping[str, Any] | None = None) -> ConditionDiscrepancy:
     """Diagnose one condition against its identified model and measure the extension's gain
     (module docstring).
 
     ``held``: parameters every fit keeps at their values (paper name -> value, or a
     ``params.json`` entry; :func:`undetermined_parameters` reads those a ``params.json``
     marks ``undetermined``). A model that is not valid is not simulated: the document's
-    ``simulations`` says which and why."""
+    ``simulations`` says which and why. ``continuation``: the settings of the identified
+    model's diagram (its ``points.json``), which the extended model's diagram shares."""
     settings = settings or DiscrepancySettings()
     obs = observations(condition, identified.k_m, settings)
     start = {k: float(v) for k, v in identified.to_dict().items() if k != "name"}
@@ -290,7 +297,8 @@ def analyse(condition: Condition, identified: Parameters, experiment_table: pd.D
         else:
             u_top = float(max(experiment_table["u_c"].max(), 1.0)) + settings.sweep_step
             sim_after = simulated_experiment(extended, condition)
-            extended_table, meta = sweep_diagram(extended, u_top, settings.sweep_step)
+            extended_table, meta = extended_diagram(extended, continuation, u_top,
+                                                    settings.sweep_step)
             after = diagram_errors(sim_after.table, sim_after.summary, experiment_table,
                                    experiment_summary, meta["E"]["u_c"])
             simulated["after"] = sim_after
@@ -406,7 +414,8 @@ def run_condition(folder: str, loader: Mapping[str, Any], params_file: str, expe
     table = read_table(experiment_csv)
     E = identified_points.get("E", {}).get("u_c")
     result = analyse(condition, identified, table, experiment_summary, E,
-                     DiscrepancySettings.from_mapping(settings), held=keep)
+                     DiscrepancySettings.from_mapping(settings), held=keep,
+                     continuation=identified_points.get("settings"))
     write_outputs(result, document, extended_table)
     write_figure_data(result, condition, evidence, timeseries)
     return result

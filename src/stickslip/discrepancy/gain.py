@@ -1,6 +1,7 @@
 """The gain of an extended model: the fitted model as a simulation model, the steady-state
 runs simulated and put through the experiment's analysis, the errors against the
-measured diagram, and the extended model's diagram by quasi-static sweeps."""
+measured diagram, and the extended model's diagram (by path following, or by quasi-static
+sweeps where its orbits are not periodic in the state)."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from ..results import (
     DIAGRAM_COLUMNS,
     KIND_EQUILIBRIUM,
     KIND_EQUILIBRIUM_SET,
+    KIND_PERIODIC,
     ORBIT_SLIP,
     ORBIT_STICK_SLIP,
     VIBRATING,
@@ -188,10 +190,41 @@ def diagram_errors(model: pd.DataFrame, model_summary: Mapping[str, Any],
     return out
 
 
-#: The kind of a row of ``extended/continuation.csv`` (:data:`stickslip.results.DIAGRAM_COLUMNS`)
-#: by the regime of the steady state the sweep reached.
-_KIND = {"stuck": KIND_EQUILIBRIUM_SET, "equilibrium": KIND_EQUILIBRIUM,
-         "stick_slip": ORBIT_STICK_SLIP, "cycle": ORBIT_SLIP, "": "unsettled"}
+#: The ``kind`` and ``orbit`` of a row of ``extended/continuation.csv``
+#: (:data:`stickslip.results.DIAGRAM_COLUMNS`) by the regime of the steady state the sweep
+#: reached.
+_KIND = {"stuck": (KIND_EQUILIBRIUM_SET, ""), "equilibrium": (KIND_EQUILIBRIUM, ""),
+         "stick_slip": (KIND_PERIODIC, ORBIT_STICK_SLIP), "cycle": (KIND_PERIODIC, ORBIT_SLIP),
+         "": ("unsettled", "")}
+
+
+def extended_diagram(model: SimulationModel, continuation: Mapping[str, Any] | None,
+                     u_top: float, step: float) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The extended model's diagram, in the columns of ``continuation.csv``, and its points:
+    by path following (:func:`stickslip.continuation.bifurcation_diagram`, the friction
+    states among the unknowns of the return maps, with the ``continuation`` settings of the
+    identified model's diagram) where its orbits are periodic in the state; else, saying why,
+    by quasi-static sweeps up to ``u_top`` in steps of ``step`` (:func:`sweep_diagram`)."""
+    from ..continuation import ContinuationSettings, bifurcation_diagram
+
+    params = model.params.with_lower_friction(model.steady_law())
+    try:
+        diagram = bifurcation_diagram(params, ContinuationSettings.from_mapping(continuation))
+    except NotImplementedError as err:
+        table, meta = sweep_diagram(model, u_top, step)
+        meta["why_not_path_following"] = str(err)
+        return table, meta
+    pts = diagram.points
+    E = {"u_c": pts["E"].get("u_c"), "omega_l": pts["E"].get("omega_l"),
+         "type": pts["E"].get("type"), "method": "path following (shooting on the return "
+         "maps with the friction states as unknowns)"}
+    if E["u_c"] is None:
+        E["absent_reason"] = pts["E"].get("absent_reason")
+    return diagram.table, {
+        "E": E, "model": model.params.name,
+        "points": {k: {"u_c": pts[k].get("u_c"), "type": pts[k].get("type")} for k in "ABCD"},
+        "friction_states": pts["friction_states"],
+        "statistics": pts["statistics"], "notes": pts["notes"]}
 
 
 def sweep_diagram(model: SimulationModel, u_max: float, step: float, u_min: float | None = None,
@@ -238,9 +271,10 @@ def sweep_diagram(model: SimulationModel, u_max: float, step: float, u_min: floa
 def _sweep_row(branch: str, ss) -> dict[str, Any]:
     eq = ss.regime in ("stuck", "equilibrium")
     row = dict.fromkeys(DIAGRAM_COLUMNS, math.nan)
-    row.update(branch=branch, kind=_KIND.get(ss.regime, ss.regime), u_c=float(ss.u_c),
+    kind, orbit = _KIND.get(ss.regime, (ss.regime, ""))
+    row.update(branch=branch, kind=kind, orbit=orbit, u_c=float(ss.u_c),
                omega_max=float(ss.omega_mean if eq else ss.omega_max),
                omega_min=float(ss.omega_mean if eq else ss.omega_min),
                omega_eq=float(ss.omega_mean) if eq else math.nan, period=float(ss.period),
-               stable=True, orbit="", label="")
+               stable=True, label="")
     return row

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from ..model import StribeckViscous
-from ..results import ORBIT_SLIP, ORBIT_STICK_SLIP
+from ..results import KIND_PERIODIC
 from .diagrams import plot_experiment_overlay
 from .html import Section, details, figure_html, html_table, paragraph
 from .style import COLORS, new_figure, style
@@ -156,21 +156,27 @@ def plot_before_after(document: Mapping[str, Any], extended: pd.DataFrame,
                       identified_table: pd.DataFrame, identified_points: Mapping[str, Any],
                       experiment_table: pd.DataFrame):
     """The identified model's diagram (path following, lines; ``continuation.csv``) and the
-    extended model's (sweep, markers; ``extended/continuation.csv``) over the experiment's."""
+    extended model's (``extended/continuation.csv``: path following or sweeps, markers; open
+    markers for unstable orbits and equilibria) over the experiment's."""
     fig = plot_experiment_overlay(identified_table, identified_points, experiment_table,
                                   title=f"{document['condition']}: diagram before "
                                   "(identified model, lines) and after (extended, dots)")
     if len(extended):
         ax_d, ax_p = fig.axes[0], fig.axes[1]
-        orbit = extended.kind.isin([ORBIT_STICK_SLIP, ORBIT_SLIP])
-        vib, eq = extended[orbit], extended[~orbit]
-        mk = {"linestyle": "none", "color": COLORS["upper"], "ms": 3}
-        handles = ax_d.plot(vib.u_c, vib.omega_max, marker=".",
-                            label="extended model: vibration (max, min)", **mk)
-        ax_d.plot(vib.u_c, vib.omega_min, marker=".", **mk)
-        handles += ax_d.plot(eq.u_c, eq.omega_eq, marker="_",
-                             label="extended model: constant velocity", **mk)
-        ax_p.plot(vib.u_c, vib.period, marker=".", **mk)
+        periodic = extended.kind == KIND_PERIODIC
+        stable = extended.stable.astype(bool)
+        handles = []
+        for keep, fill, word in ((stable, COLORS["upper"], ""), (~stable, "none", ", unstable")):
+            vib, eq = extended[periodic & keep], extended[~periodic & keep]
+            mk = {"linestyle": "none", "color": COLORS["upper"], "mfc": fill, "ms": 3}
+            if len(vib):
+                handles += ax_d.plot(vib.u_c, vib.omega_max, marker="o" if word else ".",
+                                     label=f"extended model: vibration (max, min){word}", **mk)
+                ax_d.plot(vib.u_c, vib.omega_min, marker="o" if word else ".", **mk)
+                ax_p.plot(vib.u_c, vib.period, marker="o" if word else ".", **mk)
+            if len(eq):
+                handles += ax_d.plot(eq.u_c, eq.omega_eq, marker="_",
+                                     label=f"extended model: constant velocity{word}", **mk)
         ax_d.legend(handles=handles, loc="upper left", fontsize="x-small")
     return fig
 
