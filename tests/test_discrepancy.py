@@ -21,6 +21,7 @@ import zlib
 import numpy as np
 import pandas as pd
 import pytest
+from numpy.testing import assert_allclose
 
 from stickslip import discrepancy as D
 from stickslip import experiment as X
@@ -574,3 +575,28 @@ def test_location_says_when_it_cannot_decide(monkeypatch):
         loc = D.locate(lag, require_significance=False)
         assert "voltage_step" in loc.absent and loc.phase != "voltage_step", where
         assert "voltage_step" not in loc.phases["upper"], where
+
+
+def test_shared_parameters_are_pooled_only_where_the_conditions_agree():
+    """A lag named in several conditions: pooled by inverse variance when the estimates agree
+    (homogeneity test), not when they differ, undecided when named once."""
+    from stickslip.discrepancy.pooling import pool_shared
+
+    def doc(verdict, tau=None, se=None):
+        ext = {"frictional_memory": {"memory_tau": tau, "memory_tau_se": se}} if tau else {}
+        return {"verdict": verdict, "settings": {"alpha": 1e-3}, "extension": ext}
+
+    memory = ["frictional_memory"]
+    taus, ses = [0.150, 0.1515, 0.149], [0.001, 0.001, 0.002]
+    agree = pool_shared({c: doc(memory, t, s) for c, t, s in zip("abc", taus, ses, strict=True)})
+    e = agree["causes"]["frictional_memory"]["memory_tau"]
+    w = 1 / np.square(ses)
+    assert e["consistent"] and e["dof"] == 2 and e["conditions"] == ["a", "b", "c"]
+    assert_allclose(e["pooled"], np.sum(w * taus) / np.sum(w))
+    assert_allclose(e["pooled_standard_error"], 1 / np.sqrt(np.sum(w)))
+    differ = pool_shared({"a": doc(memory, 0.10, 0.001), "b": doc(memory, 0.15, 0.001)})
+    e = differ["causes"]["frictional_memory"]["memory_tau"]
+    assert not e["consistent"] and e["pooled"] is None and e["p_value"] < 1e-3
+    assert "differs" in e["sentence"]
+    once = pool_shared({"a": doc(memory, 0.15, 0.001), "b": doc(["none"])})
+    assert once["causes"]["frictional_memory"]["memory_tau"]["decided"] is False

@@ -54,9 +54,11 @@ JOINT_RULES = {"identify_models"}
 #: the identification does.
 IDENTIFIED_RULES = {"write_identified_model", "continue_orbits_condition",
                     "diagnose_discrepancy"}
-#: The summary table, the report's sections that take every condition's results (and the
-#: provenance, which takes every input file and section), and the report.
+#: The summary table, the shared parameters pooled across conditions, the report's sections
+#: that take every condition's results (and the provenance, which takes every input file and
+#: section), and the report.
 REPORT_RULES = {
+    "pool_shared_parameters",
     "build_data_section",
     "build_experiment_section",
     "build_identification_section",

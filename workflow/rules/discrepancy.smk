@@ -74,9 +74,26 @@ rule plot_discrepancy:
         "../scripts/plot_discrepancy.py"
 
 
+rule pool_shared_parameters:
+    input:
+        documents=valid_condition_outputs("results/conditions/{condition}/discrepancy.json"),
+        sources=script_sources("pool_shared_parameters"),
+    output:
+        shared="results/comparison/shared_parameters.json",
+    log:
+        "logs/comparison/pool_shared_parameters.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/pool_shared_parameters.py"
+
+
 rule build_discrepancy_section:
     input:
         documents=valid_condition_outputs("results/conditions/{condition}/discrepancy.json"),
+        shared="results/comparison/shared_parameters.json",
         evidence=valid_condition_outputs("results/conditions/{condition}/figures/discrepancy_evidence.png"),
         diagrams=valid_condition_outputs("results/conditions/{condition}/figures/discrepancy_diagram.png"),
         timeseries=valid_condition_outputs(

@@ -22,7 +22,8 @@ for doc, *figures in zip(inp.documents, inp.evidence, inp.diagrams, inp.timeseri
     record = json.loads(Path(doc).read_text())
     documents[record["condition"]] = (
         record, dict(zip(("evidence", "diagram", "timeseries"), figures, strict=True)))
-section = with_failures(report_section(documents), failed, "discrepancy")
+shared = json.loads(Path(inp.shared).read_text())
+section = with_failures(report_section(documents, shared), failed, "discrepancy")
 section.to_json(snakemake.output.section)
 logging.info("wrote %s (%d conditions, %d failed)", snakemake.output.section, len(documents),
              len(failed))

@@ -117,7 +117,8 @@ cross-validation), ``selection`` (held-out tests, forward selection, :func:`diag
 ``localization`` (:func:`locate`: where the unexplained lives), ``gain`` (the simulated
 experiment and the extended diagram), ``evidence`` (what the figures show:
 ``discrepancy_evidence.csv``, ``discrepancy_timeseries.csv``), ``condition``
-(:func:`analyse`, ``discrepancy.json``). Nothing here draws: the figures and the section are
+(:func:`analyse`, ``discrepancy.json``), ``pooling`` (across conditions: the named causes'
+shared parameters tested for agreement and pooled, ``shared_parameters.json``). Nothing here draws: the figures and the section are
 :mod:`stickslip.report.discrepancy`.
 """
 

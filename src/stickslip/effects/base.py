@@ -26,6 +26,8 @@ An effect declares, in the spirit of the docstring of scipy's ``OdeSolver``:
                         one takes ``order=`` in :meth:`add_columns` and :meth:`constraints`
 ``drift_fields``        for a drift with the oil's heat, the changes per unit heat the
                         simulated law takes (``drift_tau`` the heat's time constant)
+``shared``              its extension's parameters that should be the same in every
+                        condition of the rig, tested across conditions
 :meth:`stribeck_velocity`  the velocity the Stribeck part sees (default: ``omega_l``)
 :meth:`add_columns`     its design columns per block of equations
 :meth:`constraints`     what keeps a fitted extension physically valid (linear inequalities)
@@ -107,6 +109,10 @@ class Effect:
     #: simulated law takes at each heat level, and the extension's heat time constant.
     drift_fields: ClassVar[tuple[str, ...]] = ()
     drift_tau: ClassVar[str] = ""
+    #: Its extension's parameters that should be the same in every condition of one rig (a
+    #: property of the string, a time constant of the contact or the oil), tested for it
+    #: across the conditions where it is named (:mod:`stickslip.discrepancy.pooling`).
+    shared: ClassVar[tuple[str, ...]] = ()
 
     # -- the virtual set-up -------------------------------------------------------------------
     def rig_form(self, strength: float, phase: float, T_sl: float

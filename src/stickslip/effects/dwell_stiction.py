@@ -30,6 +30,7 @@ class DwellStiction(Effect):
     description = "static friction that grows with the time the disc has stuck"
     acts_in = ("breakaway",)
     extension_units = {"dwell_gain": "N m", "dwell_tau": "s"}
+    shared = ("dwell_tau",)
     nonlinear = NonlinearParameter("log_tau_d", (0.3, 1.0, 3.0), (0.02, 100.0))
     #: Its time constant lives at break-away alone: those equations enter its nonlinear fit.
     fits_at_breakaway = True

@@ -23,6 +23,7 @@ class FrictionalMemory(Effect):
     description = "frictional memory: the friction lags behind the velocity"
     acts_in = ("lower", "breakaway")
     extension_units = {"memory_tau": "s"}
+    shared = ("memory_tau",)
     nonlinear = NonlinearParameter("log_tau_m", (0.03, 0.1, 0.3), (0.003, 3.0))
 
     def rig_form(self, strength: float, phase: float, T_sl: float

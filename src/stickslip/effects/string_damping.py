@@ -22,6 +22,7 @@ class StringDamping(Effect):
     description = "damping in the string"
     acts_in = ("upper", "lower")
     extension_units = {"c_theta": "N m s/rad"}
+    shared = ("c_theta",)
     #: Coefficients that act in the upper equation too: fitted in their own units
     #: (``stickslip.discrepancy.Fitter``).
     own_units = ("c_theta",)

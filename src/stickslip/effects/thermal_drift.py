@@ -34,6 +34,7 @@ class ThermalDrift(Effect):
     acts_in = ("lower", "breakaway")
     extension_units = {"thermal_tau": "s", "d_b_l": "N m s/rad", "d_T_cl": "N m",
                        "d_log_omega_sl": "-", "d_T_static": "N m"}
+    shared = ("thermal_tau",)
     nonlinear = NonlinearParameter("log_tau_th", (300.0, 3000.0), (30.0, 1e6))
     #: The fitted changes per unit heat that the simulated model's law takes at each heat.
     drift_fields = ("d_b_l", "d_T_cl", "d_log_omega_sl")

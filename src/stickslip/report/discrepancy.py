@@ -249,10 +249,26 @@ def tests_table(doc: Mapping[str, Any]) -> pd.DataFrame:
         "significant": "yes" if t["significant"] else "no"} for t in doc["tests"]])
 
 
-def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str, str]]]):
+def shared_table(shared: Mapping[str, Any]) -> pd.DataFrame:
+    """The shared parameters across conditions (``shared_parameters.json``), one row each."""
+    return pd.DataFrame([{
+        "cause": cause, "parameter": name, "unit": e["unit"],
+        "conditions": ", ".join(e["conditions"]),
+        "values": ", ".join(f"{x:.6g} +- {s:.2g}" for x, s in
+                            zip(e["values"], e["standard_errors"], strict=True)),
+        "p (same in all)": e.get("p_value"),
+        "pooled": (f"{e['pooled']:.6g} +- {e['pooled_standard_error']:.2g}"
+                   if e.get("pooled") is not None else "-"),
+        "verdict": e.get("sentence") or e.get("reason")}
+        for cause, entries in shared.get("causes", {}).items() for name, e in entries.items()])
+
+
+def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str, str]]],
+                   shared: Mapping[str, Any] | None = None):
     """The report's "What the model gets wrong" section: per condition the verdict in a
     sentence, the evidence of the winning candidate, the diagram before and after, the tests
-    and the errors."""
+    and the errors; ``shared``: the shared parameters across conditions
+    (``results/comparison/shared_parameters.json``)."""
     blocks = [paragraph(
         "Where the identified model disagrees with the measurements, and why. Each candidate "
         "cause (friction varying with the lower disc's angle, frictional memory, dwell-time "
@@ -267,6 +283,12 @@ def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str,
             for c, (doc, _) in documents.items()]
     if rows:
         blocks.append(html_table(pd.DataFrame(rows), caption="Verdict per condition"))
+    pooled = shared_table(shared or {})
+    if not pooled.empty:
+        blocks.append(html_table(pooled, caption="Parameters that should be the same in every "
+                                 "condition of the rig, where their cause is named: are they "
+                                 f"(homogeneity test, level {shared['alpha']:g}), and their "
+                                 "pooled value where they are"))
     subsections = []
     for c, (doc, figs) in documents.items():
         sub = [paragraph(doc["summary"])]
@@ -283,8 +305,10 @@ def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str,
                         "block's), and the partial R^2 of measured signals")
         sub += [figure_html(figs["evidence"], caption=caption + ".", alt=f"evidence, {c}"),
                 figure_html(figs["diagram"], caption="Bifurcation diagram before (identified "
-                            "model, path following: lines) and after (extended model, "
-                            "simulated sweeps: dots) over the experiment (circles, crosses).",
+                            "model, path following: lines) and after (extended model: path "
+                            "following with its friction states, or simulated sweeps for "
+                            "position-dependent friction; dots, open where unstable) over the "
+                            "experiment (circles, crosses).",
                             alt=f"diagram before and after, {c}"),
                 figure_html(figs["timeseries"], caption="Time series: measured lower-disc "
                             "velocity and the models' simulations of the same logged voltage.",
