@@ -188,6 +188,20 @@ def test_eq4_data_need_no_curve():
         assert not d.curve_refined, (where, d.curve_test.gain, d.curve_test.p_value)
 
 
+def test_fits_on_all_runs_are_kept_and_standard_errors_computed_when_read():
+    """A model fitted again on all runs is the fit kept, with its held-out sums (the curve's
+    recheck fits the model selected before it); the standard errors of a fit asked for them
+    are those of the same fit made afresh."""
+    _, d, _ = verdict_of("frictional_memory")
+    fitter, t = d.fitter, next(t for t in d.tests if t.candidate == "frictional_memory")
+    assert fitter.fit(t.fit.model, covariance=True) is t.fit
+    assert fitter.cross_validate(t.fit.model, d.settings.folds, t.fit.nl) is t.held_out
+    fresh = fitter.fit(t.fit.model, np.ones(fitter.obs.n_runs, bool), covariance=True)
+    assert fresh is not t.fit
+    np.testing.assert_array_equal(fresh.covariance, t.fit.covariance)
+    assert next(t for t in d.tests if t.candidate == "generic").fit.covariance is None
+
+
 def test_breakaway_time_recovers_a_cubic_start():
     """A disc that starts as c (t - t_b)^3 after a stick, read by an encoder: the first count
     shows ~0.1 s after the break-away; the back-extrapolated time is within one sample

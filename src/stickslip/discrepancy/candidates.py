@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -28,7 +28,8 @@ FloatArray = npt.NDArray[np.float64]
 CANDIDATES: tuple[str, ...] = tuple(e.name for e in candidates())
 NONE, UNEXPLAINED = "none", "unexplained"
 #: The nominal model's own refinement, tested before any cause: a flexible friction curve of
-#: the lower disc (:attr:`Observations.curve_basis`). Not a cause: a misfit of eq. (4)'s form.
+#: the lower disc (:attr:`Observations.curve_columns`). Not a cause: a misfit of eq. (4)'s
+#: form.
 CURVE = "curve"
 #: The blocks of equations in which each extension acts: its held-out gain is measured there
 #: (a few hundred break-aways would drown among thousands of windows otherwise).
@@ -111,7 +112,8 @@ def _order(model: Model, effect: Effect) -> dict[str, int]:
 
 class ReferenceFriction:
     """Friction shape of the nominal fit, for the terms that scale the friction torque
-    (ripple, thermal power): fixed, so that those terms stay linear."""
+    (ripple, thermal power): fixed, so that those terms stay linear, and those of them that
+    have no nonlinear parameter are computed once (:meth:`once`)."""
 
     def __init__(self, obs: Observations, values: Mapping[str, float]):
         v = values
@@ -121,6 +123,14 @@ class ReferenceFriction:
         self.T_sl = v["T_sl"]
         self.dS_dlog_omega = ((v["T_sl"] - v["T_cl"]) * S * v["delta_sl"]
                               * np.abs(obs.omega_l / v["omega_sl"]) ** v["delta_sl"])
+        self._columns: dict[str, Any] = {}
+
+    def once(self, name: str, compute: Callable[[], Any]) -> Any:
+        """The columns ``name`` of a term on this shape that do not depend on the nonlinear
+        parameters: ``compute()`` the first time, kept for every later design."""
+        if name not in self._columns:
+            self._columns[name] = compute()
+        return self._columns[name]
 
 
 def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: ReferenceFriction | None
@@ -147,8 +157,7 @@ def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: Refere
     cols["breakaway"]["T_sl"] = at_break
     cols["breakaway"]["T_cl"] = -at_break
     if CURVE in ext:
-        for name, column in obs.curve_basis.items():
-            cols["lower"][name] = lo.direction * lo.integral(column)
+        cols["lower"].update(obs.curve_columns)
     for effect in effects:
         effect.add_columns(cols, obs, nl, ref, **_order(model, effect))
     if "generic" in ext:

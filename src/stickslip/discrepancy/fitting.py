@@ -3,10 +3,11 @@ held parameters and cluster-robust covariances, and their cross-validation over 
 
 from __future__ import annotations
 
+import functools
 import itertools
 import logging
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -163,7 +164,8 @@ class Fit:
     ``names``, ``x``: the free coefficients as fitted (those of the lower disc's and the
     break-away equations as ratios to ``k_theta``, see :class:`Fitter`); ``physical``: every
     coefficient in its own units, held ones at their held values; ``covariance``: of the
-    physical free coefficients and ``nl``.
+    physical free coefficients and ``nl``, computed when first read (by ``covariance_of``;
+    None when the fit was asked for none).
     """
 
     model: Model
@@ -172,9 +174,17 @@ class Fit:
     nl: dict[str, float]
     residuals: dict[str, FloatArray]  # per block, weighted, every row (fitted or not)
     cost: float  # weighted sum of squares on the fitted rows
-    covariance: FloatArray | None = None  # of (physical x, nl), cluster-robust by run
     nl_names: list[str] = field(default_factory=list)  # the fitted nonlinear parameters
     physical: dict[str, float] = field(default_factory=dict)
+    # Most fits' standard errors are never read (a test needs its held-out sums, not its
+    # errors): the sandwich is left until they are.
+    covariance_of: Callable[[], FloatArray] | None = field(default=None, repr=False,
+                                                           compare=False)
+
+    @functools.cached_property
+    def covariance(self) -> FloatArray | None:
+        """Of (physical x, nl), cluster-robust by run."""
+        return None if self.covariance_of is None else self.covariance_of()
 
     def value(self, name: str) -> float:
         if name in self.physical:
@@ -233,6 +243,7 @@ class Fitter:
         self.identifiability: dict[str, Any] = {
             "singular_value_threshold": SINGULAR_THRESHOLD, "shape_se_max": SHAPE_SE_MAX}
         self.k_ref = self._upper_k_theta()
+        self._kept: dict[tuple[Any, ...], Any] | None = None  # (:meth:`_once`)
         # A shape with nothing to shape is held before its (then ill-posed) fit.
         self._hold_shape_if_undetermined(self._shape_check({n: self._default(n)
                                                              for n in SHAPE.values()}), False)
@@ -248,6 +259,17 @@ class Fitter:
         if self._hold_shape_if_undetermined(self._shape_check(self.nominal.nl), True):
             self.nominal = self.fit(Model())
         self.ref = ReferenceFriction(obs, self.values(self.nominal))
+        self._kept = {}
+
+    def _once(self, key: tuple[Any, ...], compute: Callable[[], Any]) -> Any:
+        """``compute()``, kept under ``key`` once the fitter is built (its held parameters,
+        weights and reference fixed from then on): the curve's recheck fits and scores again
+        the model selected before it."""
+        if self._kept is None:
+            return compute()
+        if key not in self._kept:
+            self._kept[key] = compute()
+        return self._kept[key]
 
     # -- held parameters ---------------------------------------------------------------------
     @property
@@ -484,7 +506,15 @@ class Fitter:
 
     def fit(self, model: Model, runs: npt.NDArray[np.bool_] | None = None,
             nl0: Mapping[str, float] | None = None, covariance: bool = False) -> Fit:
-        """Fit ``model`` on the rows of ``runs`` (a mask over runs; default all)."""
+        """Fit ``model`` on the rows of ``runs`` (a mask over runs; default all); with
+        ``covariance``, its standard errors (:class:`Fit`)."""
+        if runs is None and nl0 is None:
+            return self._once(("fit", model, covariance),
+                              lambda: self._fit(model, None, None, covariance))
+        return self._fit(model, runs, nl0, covariance)
+
+    def _fit(self, model: Model, runs: npt.NDArray[np.bool_] | None,
+             nl0: Mapping[str, float] | None, covariance: bool) -> Fit:
         rr = self.row_runs()
         keep = np.ones(rr.size, bool) if runs is None else runs[rr]
         fixed_nl = {n: v for n, v in self._held_nl.items() if n in model.nonlinear}
@@ -518,7 +548,7 @@ class Fitter:
         fit = Fit(model, names, x, nl, res, float(np.sum(r[keep] ** 2)), nl_names=nl_names,
                   physical=self._physical(names, x))
         if covariance:
-            fit.covariance = self._covariance(model, fit, keep)
+            fit.covariance_of = functools.partial(self._covariance, model, fit, keep)
         return fit
 
     def _default(self, name: str) -> float:
@@ -597,6 +627,11 @@ class Fitter:
         at ``nl`` (from all runs): two or three numbers fitted on thousands of equations leak
         next to nothing into the held-out rows, and refitting them per fold would multiply the
         cost."""
+        return self._once(("held_out", model, folds, tuple(sorted(nl.items()))),
+                          lambda: self._cross_validate(model, folds, nl))
+
+    def _cross_validate(self, model: Model, folds: int, nl: Mapping[str, float]
+                        ) -> FloatArray:
         _, Aw, yw, blocks, sizes, G, h = self.system(model, nl)
         rr = self.row_runs()
         units, unit_run = self.row_units()
@@ -609,6 +644,7 @@ class Fitter:
             r2 = (Aw @ constrained_lstsq(Aw[train], yw[train], G, h) - yw) ** 2
             held = ~train
             np.add.at(out, (units[held], block_of[held]), r2[held])
+        out.flags.writeable = False  # kept (:meth:`_once`): shared by whoever asks again
         return out
 
 

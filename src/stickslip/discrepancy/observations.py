@@ -209,10 +209,14 @@ class Observations:
         return np.array(keep + [top]) if top > first else np.array([first])
 
     @functools.cached_property
-    def curve_basis(self) -> dict[str, FloatArray]:
-        """The flexible friction curve's terms per sample (:func:`curve_terms` on
-        :attr:`curve_knots`), computed once."""
-        return curve_terms(np.abs(self.omega_l), self.curve_knots)
+    def curve_columns(self) -> dict[str, FloatArray]:
+        """The flexible friction curve's columns of the lower disc's equations: its terms
+        (:func:`curve_terms` on :attr:`curve_knots`) integrated over the slip windows. They do
+        not depend on the nonlinear parameters, so they are computed once, not in every
+        design of a shape fit."""
+        lo = self.lower
+        return {name: lo.direction * lo.integral(term)
+                for name, term in curve_terms(np.abs(self.omega_l), self.curve_knots).items()}
 
     def lag(self, signal: FloatArray, tau: float) -> FloatArray:
         """``tau dv/dt = signal - v`` within each run, from ``v = 0`` (runs start at rest)."""

@@ -4,6 +4,7 @@ candidate fits as many harmonics of the angle as the held-out gain supports."""
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -56,10 +57,16 @@ class PositionFriction(Effect):
         if ref is None:
             return
         lo, th = obs.lower, obs.theta_l
+
+        def ripple(h: int, f: Any) -> tuple[FloatArray, FloatArray]:
+            return (lo.direction * lo.integral(ref.level * f(h * th)),
+                    ref.T_sl * f(h * th[obs.breakaway_sample]))
+
         for h in range(1, order + 1):
             for name, f in zip(_names(h), (np.cos, np.sin), strict=True):
-                cols["lower"][name] = lo.direction * lo.integral(ref.level * f(h * th))
-                cols["breakaway"][name] = ref.T_sl * f(h * th[obs.breakaway_sample])
+                # On the fixed reference level, no nonlinear parameter: once for every design.
+                cols["lower"][name], cols["breakaway"][name] = ref.once(
+                    name, functools.partial(ripple, h, f))
 
     def constraints(self, obs: Any, nl: Mapping[str, float], ref: Any, order: int = 1
                     ) -> list[Constraint]:
