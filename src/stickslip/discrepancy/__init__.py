@@ -118,8 +118,8 @@ cross-validation), ``selection`` (held-out tests, forward selection, :func:`diag
 experiment and the extended diagram), ``evidence`` (what the figures show:
 ``discrepancy_evidence.csv``, ``discrepancy_timeseries.csv``), ``condition``
 (:func:`analyse`, ``discrepancy.json``), ``pooling`` (across conditions: the named causes'
-shared parameters tested for agreement and pooled, ``shared_parameters.json``). Nothing here draws: the figures and the section are
-:mod:`stickslip.report.discrepancy`.
+shared parameters tested for agreement and pooled, ``shared_parameters.json``). Nothing here
+draws: the figures and the section are :mod:`stickslip.report.discrepancy`.
 """
 
 

@@ -156,27 +156,40 @@ def plot_before_after(document: Mapping[str, Any], extended: pd.DataFrame,
                       identified_table: pd.DataFrame, identified_points: Mapping[str, Any],
                       experiment_table: pd.DataFrame):
     """The identified model's diagram (path following, lines; ``continuation.csv``) and the
-    extended model's (``extended/continuation.csv``: path following or sweeps, markers; open
-    markers for unstable orbits and equilibria) over the experiment's."""
+    extended model's (``extended/continuation.csv``) over the experiment's: its followed
+    branches as thin lines (dotted where unstable), or the dots of its sweeps."""
     fig = plot_experiment_overlay(identified_table, identified_points, experiment_table,
                                   title=f"{document['condition']}: diagram before "
-                                  "(identified model, lines) and after (extended, dots)")
+                                  "(identified model) and after (extended model)")
     if len(extended):
         ax_d, ax_p = fig.axes[0], fig.axes[1]
-        periodic = extended.kind == KIND_PERIODIC
-        stable = extended.stable.astype(bool)
+        swept = extended.branch.str.startswith("sweep").all()
+        color = COLORS["accent"]
         handles = []
-        for keep, fill, word in ((stable, COLORS["upper"], ""), (~stable, "none", ", unstable")):
-            vib, eq = extended[periodic & keep], extended[~periodic & keep]
-            mk = {"linestyle": "none", "color": COLORS["upper"], "mfc": fill, "ms": 3}
-            if len(vib):
-                handles += ax_d.plot(vib.u_c, vib.omega_max, marker="o" if word else ".",
-                                     label=f"extended model: vibration (max, min){word}", **mk)
-                ax_d.plot(vib.u_c, vib.omega_min, marker="o" if word else ".", **mk)
-                ax_p.plot(vib.u_c, vib.period, marker="o" if word else ".", **mk)
-            if len(eq):
-                handles += ax_d.plot(eq.u_c, eq.omega_eq, marker="_",
-                                     label=f"extended model: constant velocity{word}", **mk)
+        for _, rows in extended.groupby("branch", sort=False):
+            periodic = (rows.kind == KIND_PERIODIC).all()
+            for stable in (True, False):
+                keep = rows.stable.astype(bool) == stable
+                if not keep.any():
+                    continue
+                if swept:  # separate steady states: dots
+                    rows_s = rows[keep]
+                    style = {"linestyle": "none", "marker": ".", "ms": 3}
+                else:  # a followed branch: the line broken where the stability changes
+                    rows_s = rows.where(keep)
+                    style = {"lw": 0.9, "linestyle": "-" if stable else ":"}
+                y_hi = rows_s.omega_max if periodic else rows_s.omega_eq
+                line = ax_d.plot(rows_s.u_c, y_hi, color=color, **style)
+                if periodic:
+                    ax_d.plot(rows_s.u_c, rows_s.omega_min, color=color, **style)
+                    ax_p.plot(rows_s.u_c, rows_s.period, color=color, **style)
+                if stable and not handles:
+                    line[0].set_label("extended model" + (" (sweeps)" if swept else ""))
+                    handles += line
+        E = (document.get("extended_diagram") or {}).get("E") or {}
+        if E.get("u_c") is not None and E.get("omega_l") is not None:
+            handles += ax_d.plot([E["u_c"]], [E["omega_l"]], marker="o", mfc="none",
+                                 color=color, linestyle="none", label="E, extended model")
         ax_d.legend(handles=handles, loc="upper left", fontsize="x-small")
     return fig
 
@@ -305,10 +318,10 @@ def report_section(documents: Mapping[str, tuple[Mapping[str, Any], Mapping[str,
                         "block's), and the partial R^2 of measured signals")
         sub += [figure_html(figs["evidence"], caption=caption + ".", alt=f"evidence, {c}"),
                 figure_html(figs["diagram"], caption="Bifurcation diagram before (identified "
-                            "model, path following: lines) and after (extended model: path "
-                            "following with its friction states, or simulated sweeps for "
-                            "position-dependent friction; dots, open where unstable) over the "
-                            "experiment (circles, crosses).",
+                            "model, path following) and after (extended model, orange: path "
+                            "following with its friction states, dotted where unstable, E "
+                            "circled; dots of simulated sweeps for position-dependent "
+                            "friction) over the experiment (circles, crosses).",
                             alt=f"diagram before and after, {c}"),
                 figure_html(figs["timeseries"], caption="Time series: measured lower-disc "
                             "velocity and the models' simulations of the same logged voltage.",
