@@ -25,7 +25,8 @@ from stickslip.continuation import (
     section_state,
     steady_state,
 )
-from stickslip.continuation.maps import ReturnMaps
+from stickslip.continuation.maps import ReturnMaps, Shooting
+from stickslip.continuation.starts import from_seed
 from stickslip.model import NOMINAL, ExtendedStribeck
 from stickslip.report import Section
 from stickslip.report.continuation import amplitude_at, report_section
@@ -281,6 +282,19 @@ def test_the_memory_changes_the_hopf_points_through_the_linearisation(with_memor
         assert_allclose(np.sort(ev[np.argsort(ev.real)[-3:]].real),
                         np.sort(np.linalg.eigvals(jacobian(NOMINAL, w)).real), atol=1e-4)
     assert abs(with_memory.points["C"]["u_c"] - nominal.points["C"]["u_c"]) > 1e-3
+
+
+def test_a_seed_of_a_law_with_memory_is_solved_at_its_voltage(with_memory):
+    """The seed's stick-slip cycle, its lagged velocity an unknown, lies on the followed
+    branch at the seed's voltage."""
+    d = with_memory
+    pt = from_seed(Shooting.of(d.params, d.settings), 1.0)
+    assert pt.y.size == 3 and pt.y[-1] == 1.0
+    t = d.table
+    branch = t[(t.orbit == ORBIT_STICK_SLIP) & t.stable].sort_values("u_c")
+    for k, column in enumerate(("section_omega_u", "section_v_f")):
+        assert_allclose(pt.y[k], np.interp(1.0, branch.u_c, branch[column]), rtol=1e-4,
+                        atol=1e-6)  # v_f has decayed to ~1e-10 rad/s during the stick
 
 
 def test_position_friction_has_no_periodic_orbits_to_follow():

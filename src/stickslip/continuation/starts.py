@@ -67,7 +67,7 @@ def from_seed(shooting: Shooting, u: float) -> BranchPoint | None:
     y = np.array([r.state.omega_u, *shooting.maps.acting(r.state), u])
     t_skip = 0.2 * period
     stick.gate = math.inf
-    return solve_at_fixed(stick, y, t_skip, 1, None)
+    return solve_at_fixed(stick, y, t_skip, stick.U, None)  # at the seed voltage
 
 
 def stick_slip_from_grazing(shooting: Shooting, g: BranchPoint) -> list[BranchPoint] | None:
