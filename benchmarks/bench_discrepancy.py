@@ -7,7 +7,9 @@ and with an effect outside the candidates (motor_lag):
 ``A``  the tests' protocol: staircases up and down in both directions, 30 s records, the
        shipped encoders (2000 counts/rev, 200 Hz), ``started_at`` logged;
 ``B``  one direction only (no negative staircase), 60 s steady and constant records, other
-       encoders and sampling (1024 counts/rev, 250 Hz), no ``started_at``.
+       encoders and sampling (1024 counts/rev, 250 Hz), no ``started_at``;
+``C``  (only with ``--protocols C``) A with incremental encoders reset at each run's start
+       while the discs keep their angle: position friction's phase differs between runs.
 
 The strengths per effect (:data:`STRENGTHS`) are half the lowest the tests hide
 (``tests/test_discrepancy.RANGES``), that lowest, and a middle one. Prints the confusion matrix
@@ -22,6 +24,7 @@ import argparse
 import dataclasses
 import json
 import multiprocessing
+import os
 import sys
 import time
 from collections import Counter
@@ -60,6 +63,9 @@ PROTOCOLS: dict[str, tuple[rig.Protocol, rig.Sensing]] = {
                               constant_duration_s=60.0, steady_duration_s=60.0),
           rig.Sensing(counts_per_rev_upper=1024, counts_per_rev_lower=1024,
                       sample_rate_Hz=250.0, log_started_at=False)),
+    # A's runs with incremental encoders reset at each run's start (the physical angle carries
+    # over): the known limit of position friction's one phase (not in the default set).
+    "C": (SMALL, rig.Sensing(zero_per_run=True)),
 }
 
 
@@ -94,6 +100,11 @@ def main() -> None:
                     help="friction curves of the datasets without an effect")
     ap.add_argument("--json", help="write every case's verdict and tests here")
     args = ap.parse_args()
+    # One BLAS thread per worker, as Snakemake gives the pipeline's jobs: with the default
+    # every process spawns one per core, and two workers oversubscribe the cores (their
+    # diagnoses took 28 s each instead of about 5 s). The spawned workers inherit it.
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
     chosen = args.effects.split(",")
     cases = [(e, s, seed, p, "nominal") for p in args.protocols for e, ss in STRENGTHS.items()
              if e in chosen for s in ss for seed in range(args.seeds)]

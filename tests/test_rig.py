@@ -66,6 +66,18 @@ def test_protocol_variants_of_other_labs():
         Protocol(steady_starts=("sometimes",))
 
 
+def test_encoders_reset_per_run_while_the_discs_keep_their_angle():
+    """With ``zero_per_run`` every run's angles are logged from 0, but a later run starts at
+    the physical angle the previous one ended at: under a friction ripple its motion differs
+    from the same run started at the common angle; the first run does not."""
+    ripple = Effect("position_friction", 0.3)
+    common, reset = _record(ripple), _record(ripple, sensing=Sensing(zero_per_run=True))
+    q = 2 * np.pi / Sensing().counts_per_rev_lower
+    assert all(abs(r.run.theta_l[0]) <= q for r in reset)
+    assert np.array_equal(common[0].run.theta_l, reset[0].run.theta_l)
+    assert not np.array_equal(common[1].run.theta_l, reset[1].run.theta_l)
+
+
 def test_deterministic_given_the_seed_and_different_across_seeds():
     a, b, c = _record(seed=3), _record(seed=3), _record(seed=4)
     assert all(np.array_equal(x.run.theta_l, y.run.theta_l) for x, y in zip(a, b, strict=True))

@@ -10,6 +10,10 @@ It is the model of :mod:`stickslip.simulate` plus what a real laboratory adds:
     that clips it to ``u_range`` and adds white noise of standard deviation ``u_noise_V``, held
     over each sample interval. The log's ``u`` column is the *commanded* (quantised, clipped)
     voltage; the noise acts on the rig but is not in the log, as in a lab that logs its set-point.
+    By default every run starts at the same physical angle, which the log's angles give (an
+    index-aligned encoder); with ``zero_per_run`` the discs keep the angle where the last run
+    left them and each run's log starts at 0 (incremental encoders reset at the run's start),
+    so the physical phase of an angle-dependent friction differs between runs and is unknown.
 
 **Protocols** (:class:`Protocol`)
     Identification runs: a voltage staircase up and down from rest, the same at negative
@@ -97,6 +101,9 @@ class Sensing:
     # Whether the logger writes the clock time of each run (runs.csv, started_at): many labs'
     # exports have none.
     log_started_at: bool = True
+    # Whether each run's logged angles start at 0 while the discs keep their physical angle
+    # from the last run (incremental encoders reset per run; module docstring).
+    zero_per_run: bool = False
 
     @property
     def u_quantum(self) -> float:
@@ -235,6 +242,7 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
     lo, hi = sensing.u_range
     q_u = sensing.u_quantum
     z_l = (0.0,) * lower.n_states
+    theta_start = 0.0  # the lower disc's physical angle at a run's start [rad]
     clock = start_time
     out: list[RecordedRun] = []
     for item in _schedule_plan(protocol):
@@ -247,15 +255,20 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
             applied = _first_order_lag(applied, dt, REGISTRY[spec.effect.name].motor_lag(
                 spec.effect.strength))
         schedule = VoltageSchedule.steps(t, applied)
-        res = simulate(params, schedule, t, lower=lower, initial=State(z_l=z_l))
+        res = simulate(params, schedule, t, lower=lower,
+                       initial=State(theta_u=theta_start, z_l=z_l))
         if not res.success:
             raise RuntimeError(f"{spec.info.id}/{item['run']}: simulation failed: {res.message}")
         phases = rng.uniform(0.0, 1.0, 2)
+        # The encoders read from 0 at the start of the run (the physical angle is theta_start).
+        theta_u, theta_l = res.theta_u - theta_start, res.theta_l - theta_start
+        if sensing.zero_per_run:  # the next run starts where this one ended
+            theta_start = float(np.mod(res.theta_l[-1], 2.0 * np.pi))
         run = Run(
             run=item["run"], file=f"{item['run']}.csv.gz", purpose=item["purpose"],
             start=item["start"], t=t, u=commanded,
-            theta_u=quantise(res.theta_u, 2.0 * np.pi / sensing.counts_per_rev_upper, phases[0]),
-            theta_l=quantise(res.theta_l, 2.0 * np.pi / sensing.counts_per_rev_lower, phases[1]),
+            theta_u=quantise(theta_u, 2.0 * np.pi / sensing.counts_per_rev_upper, phases[0]),
+            theta_l=quantise(theta_l, 2.0 * np.pi / sensing.counts_per_rev_lower, phases[1]),
             u_c=item["u_c"],
             started_at=clock.isoformat(timespec="seconds") if sensing.log_started_at else None,
         )
