@@ -14,13 +14,16 @@ pooled value is given. The conditions are independent experiments, so their esti
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 from scipy.stats import chi2
 
 from ..effects import candidates
+from ..results import failure_of, to_jsonable
 from .candidates import EXTENSION_UNITS
 
 
@@ -96,3 +99,25 @@ def _sentence(effect: str, name: str, entry: Mapping[str, Any]) -> str:
     return (f"{name} of {effect} differs between the {n} conditions that name it "
             f"(p = {entry['p_value']:.2g}, from {lo:.6g} to {hi:.6g} {unit}): it depends on "
             "the condition, so no pooled value is given.")
+
+
+def pool_documents(paths: Iterable[str | Path]) -> dict[str, Any]:
+    """What the ``pool_shared_parameters`` rule runs: the ``discrepancy.json`` files of
+    ``paths`` pooled (:func:`pool_shared`); the conditions whose file is a failure record are
+    listed in ``failed_conditions``."""
+    documents: dict[str, Mapping[str, Any]] = {}
+    failed = []
+    for path in paths:
+        if failure_of(path) is not None:
+            failed.append(Path(path).parent.name)
+            continue
+        doc = json.loads(Path(path).read_text())
+        documents[doc["condition"]] = doc
+    return {**pool_shared(documents), "failed_conditions": sorted(failed)}
+
+
+def write_shared(result: Mapping[str, Any], path: str | Path) -> None:
+    """``shared_parameters.json``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(to_jsonable(result), indent=2, allow_nan=False) + "\n")
