@@ -4,9 +4,10 @@ an effect outside the candidates must not get a wrong name.
 Each dataset is small (20 runs) and made with one effect at a strength drawn from a range that
 changes the diagram noticeably, a random seed and one of two protocols (:data:`PROTOCOLS`: the
 shipped one, and one direction only with other encoders, sampling and no ``started_at``),
-dealt so that every session tests both. The draws come from one generator seeded by
-``STICKSLIP_TEST_SEED`` (default 2026, so CI is reproducible; set it to another integer to draw
-new data); the seed, strength and protocol are in every failure message.
+dealt over the effects, and each effect again in the other protocol. The draws come from one
+generator seeded by ``STICKSLIP_TEST_SEED`` (default 2026, so CI is reproducible; set it to
+another integer to draw new data); the seed, strength and protocol are in every failure
+message.
 """
 
 from __future__ import annotations
@@ -69,16 +70,19 @@ PROTOCOLS: dict[str, tuple[rig.Protocol, rig.Sensing]] = {
 HELD_ONE_DIRECTION = {"dT_su": 0.0, "db_u": 0.0}
 
 
-def draw(effect: str) -> tuple[float, int, str, tuple[tuple[str, float], ...]]:
+def draw(effect: str, other: bool = False
+         ) -> tuple[float, int, str, tuple[tuple[str, float], ...]]:
     """Strength, rig seed, protocol and further law fields of an effect's dataset: the
-    protocols dealt over the effects at random, half each, so that a session tests both; a
-    ripple once or twice per revolution."""
-    rng = np.random.default_rng([SESSION_SEED, zlib.crc32(effect.encode())])
+    protocols dealt over the effects at random, half each; ``other``: a second dataset of the
+    effect, drawn apart, in the other protocol (so every effect is tested in both); a ripple
+    once or twice per revolution."""
+    rng = np.random.default_rng([SESSION_SEED, zlib.crc32(effect.encode()), *([1] * other)])
     lo, hi = RANGES.get(effect, (0.0, 0.0))
     strength, seed = float(rng.uniform(lo, hi)), int(rng.integers(0, 2**31))
     order = sorted(RANGES) + ["none"]
     dealt = np.random.default_rng(SESSION_SEED).permutation(len(order))
-    protocol = "AB"[int(dealt[order.index(effect)]) % 2] if effect in order else "A"
+    k = int(dealt[order.index(effect)]) if effect in order else 0
+    protocol = "AB"[(k + other) % 2]
     law = ((("ripple_order", float(rng.integers(1, 3))),) if effect == "position_friction"
            else ())
     return strength, seed, protocol, law
@@ -94,8 +98,8 @@ def condition_with(effect: str, strength: float, seed: int, protocol: str = "A",
 
 
 @functools.cache
-def verdict_of(effect: str) -> tuple[list[str], D.Diagnosis, str]:
-    strength, seed, protocol, law = draw(effect)
+def verdict_of(effect: str, other: bool = False) -> tuple[list[str], D.Diagnosis, str]:
+    strength, seed, protocol, law = draw(effect, other)
     obs = D.observations(condition_with(effect, strength, seed, protocol, law), NOMINAL.k_m)
     # The shape start is deliberately off: the diagnosis must not need the truth.
     d = D.diagnose(obs, {"omega_sl": 1.0, "delta_sl": 1.5},
@@ -105,20 +109,28 @@ def verdict_of(effect: str) -> tuple[list[str], D.Diagnosis, str]:
     return d.verdict, d, where
 
 
+#: Each effect in both protocols: its dealt one, and a second dataset in the other.
+BOTH_PROTOCOLS = pytest.mark.parametrize("other", [False, True],
+                                         ids=["dealt protocol", "other protocol"])
+
+
+@BOTH_PROTOCOLS
 @pytest.mark.parametrize("effect", [e for e in D.CANDIDATES])
-def test_hidden_effect_is_named(effect):
-    verdict, d, where = verdict_of(effect)
+def test_hidden_effect_is_named(effect, other):
+    verdict, d, where = verdict_of(effect, other)
     tests = [(t.candidate, t.base, round(t.gain, 4), t.p_value) for t in d.tests]
     assert verdict == [effect], f"{where}: verdict {verdict}; tests {tests}"
 
 
-def test_no_effect_gives_none():
-    verdict, d, where = verdict_of("none")
+@BOTH_PROTOCOLS
+def test_no_effect_gives_none(other):
+    verdict, d, where = verdict_of("none", other)
     assert verdict == ["none"], f"{where}: verdict {verdict}"
 
 
-def test_effect_outside_the_candidates_gets_no_wrong_name():
-    verdict, d, where = verdict_of("motor_lag")
+@BOTH_PROTOCOLS
+def test_effect_outside_the_candidates_gets_no_wrong_name(other):
+    verdict, d, where = verdict_of("motor_lag", other)
     assert not set(verdict) & set(D.CANDIDATES), f"{where}: verdict {verdict}"
     assert verdict in (["none"], ["unexplained"])
 
@@ -172,7 +184,10 @@ def test_gain_is_measured_on_the_diagram():
 
 
 def test_protocols_are_both_tested():
+    """Dealt over the effects, both protocols; and every effect in both."""
     assert {draw(e)[2] for e in D.CANDIDATES + ("none",)} == {"A", "B"}
+    for e in (*D.CANDIDATES, "none", "motor_lag"):
+        assert {draw(e)[2], draw(e, other=True)[2]} == {"A", "B"}, e
 
 
 def test_a_friction_curve_outside_eq4_is_refined_not_named():
