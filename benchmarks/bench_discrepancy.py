@@ -9,7 +9,9 @@ and with an effect outside the candidates (motor_lag):
 ``B``  one direction only (no negative staircase), 60 s steady and constant records, other
        encoders and sampling (1024 counts/rev, 250 Hz), no ``started_at``;
 ``C``  (only with ``--protocols C``) A with incremental encoders reset at each run's start
-       while the discs keep their angle: position friction's phase differs between runs.
+       while the discs keep their angle: position friction's phase differs between runs, and
+       the logs do not say so (no ``angle_zero``: the diagnosis tries both forms);
+``D``  (only with ``--protocols D``) B with the encoders reset as in C.
 
 The strengths per effect (:data:`STRENGTHS`) are half the lowest the tests hide
 (``tests/test_discrepancy.RANGES``), that lowest, and a middle one. Prints the confusion matrix
@@ -63,10 +65,11 @@ PROTOCOLS: dict[str, tuple[rig.Protocol, rig.Sensing]] = {
                               constant_duration_s=60.0, steady_duration_s=60.0),
           rig.Sensing(counts_per_rev_upper=1024, counts_per_rev_lower=1024,
                       sample_rate_Hz=250.0, log_started_at=False)),
-    # A's runs with incremental encoders reset at each run's start (the physical angle carries
-    # over): the known limit of position friction's one phase (not in the default set).
+    # A's and B's runs with incremental encoders reset at each run's start (the physical angle
+    # carries over): a phase per run (not in the default set).
     "C": (SMALL, rig.Sensing(zero_per_run=True)),
 }
+PROTOCOLS["D"] = (PROTOCOLS["B"][0], dataclasses.replace(PROTOCOLS["B"][1], zero_per_run=True))
 
 
 def _one(case: tuple[str, float, int, str, str]) -> dict:

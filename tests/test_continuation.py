@@ -301,6 +301,10 @@ def test_position_friction_has_no_periodic_orbits_to_follow():
     law = ExtendedStribeck.from_law(NOMINAL.lower_friction, ripple=0.05)
     with pytest.raises(NotImplementedError, match="angle"):
         ReturnMaps(NOMINAL.with_lower_friction(law), ContinuationSettings())
+    # The whole diagram too, before its equilibria (whose linearisation would raise otherwise:
+    # a named position friction's extended diagram then falls back to sweeps).
+    with pytest.raises(NotImplementedError, match="angle"):
+        bifurcation_diagram(NOMINAL.with_lower_friction(law), ContinuationSettings())
 
 
 @pytest.mark.slow

@@ -58,13 +58,15 @@ INFO = ConditionInfo(id="T", normal_force_N=20.5, temperature_C=(25.0, 30.0),
 
 
 #: The protocols the hidden effects are tested in: ``A`` the shipped one (both directions,
-#: 2000 counts/rev, 200 Hz, ``started_at``); ``B`` one direction only, 1024 counts/rev, 250 Hz,
-#: no ``started_at`` (the upper disc's asymmetry then held, as the identification marks it).
+#: 2000 counts/rev, 200 Hz, ``started_at``, one angle zero for all runs); ``B`` one direction
+#: only, 1024 counts/rev, 250 Hz, no ``started_at`` (the upper disc's asymmetry then held, as
+#: the identification marks it), incremental encoders reset at each run (a position ripple's
+#: phase then differs between runs). Neither declares ``angle_zero``.
 PROTOCOLS: dict[str, tuple[rig.Protocol, rig.Sensing]] = {
     "A": (SMALL, rig.Sensing()),
     "B": (dataclasses.replace(SMALL, negative_staircase=False, constant_u=(0.8, 2.0, 3.0)),
           rig.Sensing(counts_per_rev_upper=1024, counts_per_rev_lower=1024,
-                      sample_rate_Hz=250.0, log_started_at=False)),
+                      sample_rate_Hz=250.0, log_started_at=False, zero_per_run=True)),
 }
 #: Held in protocol B's fits (what its runs cannot determine).
 HELD_ONE_DIRECTION = {"dT_su": 0.0, "db_u": 0.0}
@@ -137,7 +139,6 @@ def test_effect_outside_the_candidates_gets_no_wrong_name(other):
 
 @pytest.mark.parametrize("effect, key, truth", [
     ("frictional_memory", "memory_tau", lambda s: s),
-    ("position_friction", "ripple", lambda s: s),
     ("string_damping", "c_theta", lambda s: s),
     ("dwell_stiction", "dwell_gain", lambda s: s * NOMINAL.T_sl),
 ])
@@ -150,14 +151,36 @@ def test_fitted_extension_recovers_the_truth(effect, key, truth):
     assert err < max(4 * p[key + "_se"], 0.1 * truth(strength)), (where, p)
 
 
-def test_position_friction_finds_the_ripple_order():
+@BOTH_PROTOCOLS
+def test_position_friction_finds_the_ripple_order_and_its_phase_form(other):
     """As many harmonics of the angle as the held-out gain supports: the largest is the
-    rig's ripple order."""
-    verdict, d, where = verdict_of("position_friction")
-    truth = dict(draw("position_friction")[3])["ripple_order"]
+    rig's ripple order; one phase for all runs where the angles share a zero (A), a phase per
+    run where each run's encoders restart at 0 (B), found without the log saying so; the
+    amplitude within 4 standard errors or 10 %."""
+    verdict, d, where = verdict_of("position_friction", other)
+    strength, _, protocol, law = draw("position_friction", other)
     p = D.extension_parameters(d.extended)["position_friction"]
+    chosen = next(t for t in d.tests if t.candidate == "position_friction" and t.significant)
     assert verdict == ["position_friction"], where
-    assert p["ripple_order"] == truth and p["harmonics"] >= truth, (where, p)
+    assert p["ripple_order"] == dict(law)["ripple_order"] and p["harmonics"] >= \
+        p["ripple_order"], (where, p)
+    assert chosen.per_run == (protocol == "B") == bool(p["phase_per_run"]), (where, p)
+    assert abs(p["ripple"] - strength) < max(4 * p["ripple_se"], 0.1 * strength), (where, p)
+
+
+def test_per_run_coefficients_are_solved_as_one_system():
+    """The per-run solve (each run's own columns projected out of its rows) gives the one
+    solve's solution."""
+    rng = np.random.default_rng(SESSION_SEED)
+    row_run = np.repeat(np.arange(5), 30)
+    column_run = np.array([-1, -1, -1] + [k for k in range(5) for _ in range(2)])
+    A = rng.normal(size=(row_run.size, column_run.size)) * rng.uniform(0.01, 100.0,
+                                                                         column_run.size)
+    A[:, 3:] *= (column_run[3:] == row_run[:, None])  # a run's columns live in its rows only
+    A[:, 4] = 0.0  # and one of them in none (a run outside the fit)
+    y = rng.normal(size=row_run.size)
+    x = D.lstsq_per_run(A, y, row_run, column_run)
+    assert_allclose(x, D.lstsq_scaled(A, y), rtol=1e-9, atol=1e-12)
 
 
 def test_gain_is_measured_on_the_diagram():
@@ -181,6 +204,27 @@ def test_gain_is_measured_on_the_diagram():
     assert meta["friction_states"] == ["v_f"] and "section_v_f" in table
     assert (table.orbit == "stick_slip").any() and (table.kind == "equilibrium").any()
     assert "frictional memory" in doc["summary"]
+
+
+def test_a_named_position_friction_is_simulated_by_sweeps():
+    """Position friction named (with its phase per run in protocol B): its orbits are not
+    periodic in the state, so the extended diagram comes from sweeps and says why; their
+    steady states settle (a cycle repeats only to within the ripple) and E lies in the
+    measured bracket, give or take the sweep's step."""
+    strength, seed, protocol, law = draw("position_friction", other=True)
+    cond = condition_with("position_friction", strength, seed, protocol, law)
+    measured = X.analyse_condition(cond)
+    step = 0.5
+    result = D.analyse(cond, NOMINAL, measured.table, measured.summary, None,
+                       D.DiscrepancySettings(sweep_step=step),
+                       held=HELD_ONE_DIRECTION if protocol == "B" else None)
+    doc, table = result.document, result.extended_table
+    assert doc["verdict"] == ["position_friction"]
+    meta = doc["extended_diagram"]
+    assert "angle" in meta["why_not_path_following"]
+    assert (table.kind == "unsettled").sum() <= 1, table[["branch", "kind", "u_c"]]
+    lo, hi = doc["diagram_errors"]["after"]["E"]["measured_bracket"]
+    assert lo - step <= meta["E"]["u_c"] <= hi + step, (meta["E"], lo, hi)
 
 
 def test_protocols_are_both_tested():

@@ -334,11 +334,23 @@ def test_missing_condition_yaml_and_runs_csv(folder: Path) -> None:
         ("k_m: 4.3228", "omega_sl: 1.4", r"key 'known': must fix at least one parameter"),
         ("known:\n  k_m: 4.3228", "known: []", r"key 'known': must be a mapping"),
         ("id: c20N", "id: [c20N", r"condition\.yaml: line \d+: is not valid YAML"),
+        ("lubricant: ondina oil 68", "lubricant: ondina oil 68\nangle_zero: index",
+         r"key 'angle_zero': must be one of per_run, shared .*got 'index'"),
     ],
 )
 def test_bad_condition_yaml(folder: Path, old: str, new: str, pattern: str) -> None:
     edit(folder / "condition.yaml", old, new)
     rejects(folder, r"c20N/condition\.yaml: " + pattern.removeprefix(r"condition\.yaml: "))
+
+
+def test_angle_zero_round_trips(tmp_path: Path) -> None:
+    """Where the runs' angles are counted from: written, read back, absent when not given."""
+    declared = dataclasses.replace(info(), angle_zero="per_run")
+    folder = write_condition(tmp_path / "c20N", declared, default_runs()[:2])
+    assert load_condition(folder, SETTINGS).info.angle_zero == "per_run"
+    assert "angle_zero" not in load_condition(folder, SETTINGS).info.extra
+    plain = write_condition(tmp_path / "p" / "c20N", info(), default_runs()[:2])
+    assert load_condition(plain, SETTINGS).info.angle_zero is None
 
 
 def test_listed_file_missing(folder: Path) -> None:

@@ -59,7 +59,7 @@ from ..results import (
 from ..thresholds import compute_thresholds, equilibrium_branch, jacobian, voltage_at
 from .branches import periodic_branches, turning_points
 from .following import BranchPoint, Segment, max_abs_multiplier
-from .maps import FloatArray, Shooting
+from .maps import FloatArray, Shooting, followed_states
 from .settings import ContinuationSettings
 from .variants import friction_variant
 
@@ -421,9 +421,16 @@ def bifurcation_diagram(params: Parameters, settings: ContinuationSettings | Non
         ``branches`` (kind, ends, size of each branch), ``checks`` (the thresholds of
         :func:`stickslip.thresholds.compute_thresholds` to compare with), ``settings``,
         ``statistics`` (return-map evaluations, orbits) and ``notes``.
+
+    Raises
+    ------
+    NotImplementedError
+        For a lower law whose orbits are not periodic in the state (friction depending on the
+        angle), before any work.
     """
     s = settings or ContinuationSettings()
     started = time.perf_counter()
+    followed_states(params)  # a law with no orbits to follow is refused before any work
     th = compute_thresholds(params)
     u_E = float(th.u_E.value)
     top = equilibrium_branch(params, [s.u_max])

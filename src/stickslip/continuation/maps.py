@@ -93,6 +93,16 @@ class MapReturn:
 _SECTION = PoincareSection.minimum("omega_l")
 
 
+def followed_states(params: Parameters) -> tuple[int, ...]:
+    """The lower law's internal states that act (indices into its ``z``: ``periodic_states``);
+    ``NotImplementedError`` for a law whose orbits are not periodic in the state."""
+    law = params.lower_friction
+    try:
+        return law.periodic_states() if law.n_states else ()
+    except ValueError as err:
+        raise NotImplementedError(f"no periodic orbits to follow: {err}") from None
+
+
 class ReturnMaps:
     """The break-away map P_s and the Poincare map P on Sigma of one parameter set (module
     docstring); counts its evaluations (the cost of a diagram, ``points.json``)."""
@@ -101,13 +111,9 @@ class ReturnMaps:
         self.params = params
         self.settings = settings
         self.law = params.lower_friction
-        try:
-            #: The law's internal states that act (indices into its ``z``): unknowns of the
-            #: section besides ``(w, m)``.
-            self.states: tuple[int, ...] = (self.law.periodic_states() if self.law.n_states
-                                             else ())
-        except ValueError as err:
-            raise NotImplementedError(f"no periodic orbits to follow: {err}") from None
+        #: The law's internal states that act (indices into its ``z``): unknowns of the
+        #: section besides ``(w, m)``.
+        self.states: tuple[int, ...] = followed_states(params)
         self.evaluations = 0
         self.max_step = settings.max_step or stable_max_step(params)
 

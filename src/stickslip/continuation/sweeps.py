@@ -86,8 +86,11 @@ def steady_state(params: Parameters, u_c: float, initial: State | None = None, *
                        lower=lower)
         total += chunk
         state = res.final_state
+        # The angle carries on too: a friction that depends on it (a ripple) would otherwise
+        # find a stuck disc at another angle, where its static limit may not hold it.
         state = State(alpha=state.alpha, omega_u=state.omega_u, omega_l=state.omega_l,
-                      mode_u=state.mode_u, mode_l=state.mode_l, z_l=state.z_l)
+                      theta_u=state.theta_u, mode_u=state.mode_u, mode_l=state.mode_l,
+                      z_l=state.z_l)
         wl = res.omega_l
         sw = res.switches
         lower_sw = sw[sw.disc == "lower"]

@@ -30,7 +30,11 @@ predicts, with few parameters and in a general form, not the virtual set-up's ex
 ``position_friction``  the Coulomb-Stribeck torque times ``1 + sum_h a_h cos(h theta_l) + b_h
                        sin(h theta_l)`` (lower-disc angle; at break-away too), with as many
                        harmonics ``h = 1..H`` as the held-out gain supports (each higher order
-                       must cut the held-out error by ``min_gain``)
+                       must cut the held-out error by ``min_gain``), with one phase for all
+                       runs or a phase per run (incremental encoders restart at 0 in each run:
+                       ``angle_zero`` in ``condition.yaml``, or undeclared the form of the
+                       larger held-out gain); a held-out run's own coefficients are fitted on
+                       half of its stretches and predict the other half
 ``frictional_memory``  the Stribeck part sees the velocity through a first-order lag ``tau``
                        (in slip, and at break-away, where a short stick leaves the lagged
                        velocity above 0 and the static level below ``T_sl``); a friction lag
@@ -144,6 +148,7 @@ from .fitting import (
     Fitter,
     cluster_covariance,
     constrained_lstsq,
+    lstsq_per_run,
     lstsq_scaled,
 )
 from .gain import (
@@ -168,7 +173,7 @@ __all__ = [
     "Location", "Model", "Observations", "SimulationModel", "Test", "analyse",
     "classify_phases", "cluster_covariance", "constrained_lstsq", "constraints", "design",
     "diagnose", "diagram_errors", "extended_diagram", "extension_parameters", "held_entries",
-    "locate", "lstsq_scaled", "observations", "run_condition",
+    "locate", "lstsq_per_run", "lstsq_scaled", "observations", "run_condition",
     "simulate_runs", "simulated_experiment", "simulation_model", "sweep_diagram",
     "undetermined_parameters", "valid_model", "write_outputs",
 ]

@@ -76,10 +76,13 @@ def effects_of(model: Model) -> list[Effect]:
 class Model:
     """The nominal model plus a set of extensions (candidate names, :data:`CURVE` and/or
     ``"generic"``), each at an order of its form (``orders``: name -> order, for an effect
-    with several :attr:`~stickslip.effects.Effect.orders`; 1 when not given)."""
+    with several :attr:`~stickslip.effects.Effect.orders`; 1 when not given); ``per_run``: the
+    extensions fitted in their per-run form
+    (:meth:`~stickslip.effects.Effect.per_run_forms`)."""
 
     extensions: tuple[str, ...] = ()
     orders: tuple[tuple[str, int], ...] = ()
+    per_run: tuple[str, ...] = ()
 
     @property
     def nonlinear(self) -> list[str]:
@@ -88,26 +91,37 @@ class Model:
 
     @property
     def name(self) -> str:
-        return "+".join(e if self.order_of(e) == 1 else f"{e}[{self.order_of(e)}]"
-                        for e in self.extensions) or "nominal"
+        def one(e: str) -> str:
+            form = [str(self.order_of(e))] * (self.order_of(e) != 1) + ["per run"] * (
+                e in self.per_run)
+            return f"{e}[{', '.join(form)}]" if form else e
+        return "+".join(map(one, self.extensions)) or "nominal"
 
     def order_of(self, ext: str) -> int:
         return dict(self.orders).get(ext, 1)
 
-    def with_(self, ext: str, order: int = 1) -> Model:
+    def with_(self, ext: str, order: int = 1, per_run: bool = False) -> Model:
         orders = {**dict(self.orders), ext: order} if order != 1 else dict(self.orders)
+        rest = self.without(ext)
         return Model(tuple(sorted(set(self.extensions) | {ext},
                                   key=lambda e: ((CURVE,) + CANDIDATES + ("generic",)).index(e))),
-                     tuple(sorted(orders.items())))
+                     tuple(sorted(orders.items())),
+                     tuple(sorted(set(rest.per_run) | ({ext} if per_run else set()))))
 
     def without(self, ext: str) -> Model:
         return Model(tuple(e for e in self.extensions if e != ext),
-                     tuple((n, o) for n, o in self.orders if n != ext))
+                     tuple((n, o) for n, o in self.orders if n != ext),
+                     tuple(e for e in self.per_run if e != ext))
 
 
-def _order(model: Model, effect: Effect) -> dict[str, int]:
-    """``order=`` for an effect with several orders of its form (else nothing to pass)."""
-    return {"order": model.order_of(effect.name)} if len(effect.orders) > 1 else {}
+def _order(model: Model, effect: Effect) -> dict[str, Any]:
+    """``order=`` for an effect with several orders of its form, ``per_run=True`` for one in
+    its per-run form (else nothing to pass)."""
+    out: dict[str, Any] = {"order": model.order_of(effect.name)} if len(effect.orders) > 1 \
+        else {}
+    if effect.name in model.per_run:
+        out["per_run"] = True
+    return out
 
 
 class ReferenceFriction:

@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from ..effects import REGISTRY, PositionFriction
 from ..experiment import analyse_run
 from ..logs import Condition
 from ..results import VIBRATING
@@ -41,7 +42,9 @@ EVIDENCE_COLUMN_DOCS: dict[str, tuple[str, str]] = {
     "friction_torque": ("N m", "lower window: the friction torque the nominal fit's inertia "
                         "and stiffness read from the motion, -(J_A omega_l_dot + k_theta "
                         "alpha) (phi-weighted mean)"),
-    "theta_l": ("rad", "lower window: lower-disc angle at its middle sample"),
+    "theta_l": ("rad", "lower window: lower-disc angle at its middle sample, mod 2 pi; where "
+                "position friction was fitted with a phase per run, shifted by the run's fitted "
+                "phase so that every run's ripple lines up"),
     "t": ("s", "lower window: time of its middle sample on the condition's clock"),
     "alpha_dot": ("rad/s", "window: phi-weighted mean string twist rate"),
     "residual": ("N m", "window: the nominal model's residual torque (phi-weighted mean)"),
@@ -94,6 +97,15 @@ def window_torque(fitter: Fitter, fit: Fit, block: str) -> tuple[FloatArray, Flo
     return fit.residuals[block] / fitter.weights[block] / I0, I0
 
 
+def _angle_offsets(fit: Fit, row_run: npt.NDArray[np.int64]) -> FloatArray:
+    """Per row, the angle that lines up the run's position ripple when ``fit`` has one with a
+    phase per run (:meth:`stickslip.effects.PositionFriction.angle_offsets`), else 0."""
+    effect = REGISTRY["position_friction"]
+    assert isinstance(effect, PositionFriction)
+    offsets = effect.angle_offsets(fit) if effect.name in fit.model.per_run else {}
+    return np.array([offsets.get(int(k), 0.0) for k in row_run])
+
+
 def evidence_table(result: ConditionDiscrepancy) -> pd.DataFrame:
     """The evidence for the verdict of a :class:`~stickslip.discrepancy.ConditionDiscrepancy`
     (:data:`EVIDENCE_COLUMN_DOCS`): the nominal model's residuals per window, what they are
@@ -114,7 +126,8 @@ def evidence_table(result: ConditionDiscrepancy) -> pd.DataFrame:
         "block": "lower", "omega_l": lo.fixed["b_l"] / I0, "omega_l_dot": lo.fixed["J_A"] / I0,
         "friction_torque": -(v["J_A"] * lo.fixed["J_A"] + v["k_theta"] * lo.fixed["k_theta"])
         / I0,
-        "theta_l": np.mod(obs.theta_l[mid], 2 * np.pi), "t": obs.t[mid],
+        "theta_l": np.mod(obs.theta_l[mid] + _angle_offsets(cand, lo.run), 2 * np.pi),
+        "t": obs.t[mid],
         "alpha_dot": lo.fixed["_alpha_dot"] / I0, "residual": r_lo})
     upper = pd.DataFrame({"block": "upper", "alpha_dot": up.fixed["_alpha_dot"] / up.fixed["_I0"],
                           "residual": r_up})

@@ -16,7 +16,7 @@ import numpy.typing as npt
 from scipy.linalg import lstsq as scipy_lstsq
 from scipy.optimize import least_squares
 
-from ..effects import candidates
+from ..effects import candidates, run_of_name
 from ..model import NOMINAL
 from .candidates import (
     NONLINEAR_BOUNDS,
@@ -83,17 +83,48 @@ def lstsq_scaled(A: FloatArray, y: FloatArray) -> FloatArray:
 _CONSTRAINT_MARGIN = 1e-9
 
 
+def lstsq_per_run(A: FloatArray, y: FloatArray, row_run: npt.NDArray[np.int64],
+                  column_run: npt.NDArray[np.int64]) -> FloatArray:
+    """:func:`lstsq_scaled` for a design whose columns of ``column_run`` ``k >= 0`` (a run's
+    own coefficients) are 0 outside the rows of ``row_run == k``: each run's columns projected
+    out of its rows, the shared coefficients (``column_run`` -1) solved on what is left, then
+    each run's own on its rows. The same solution as one solve, at a cost linear in the runs
+    instead of quadratic (a ripple per run adds some hundred columns)."""
+    shared = np.flatnonzero(column_run < 0)
+    As, yr = A[:, shared].copy(), y.astype(float).copy()
+    own: list[tuple[npt.NDArray[np.bool_], npt.NDArray[np.int64], FloatArray | None]] = []
+    for k in np.unique(column_run[column_run >= 0]):
+        rows, cols = row_run == k, np.flatnonzero(column_run == k)
+        L = A[np.ix_(rows, cols)]
+        U, sv, _ = np.linalg.svd(L / np.maximum(np.linalg.norm(L, axis=0), 1e-300),
+                                 full_matrices=False)
+        Q = U[:, sv > 1e-10 * sv[0]] if sv.size and sv[0] > 0 else None
+        if Q is not None:
+            As[rows] -= Q @ (Q.T @ As[rows])
+            yr[rows] -= Q @ (Q.T @ yr[rows])
+        own.append((rows, cols, Q))
+    x = np.zeros(A.shape[1])
+    x[shared] = lstsq_scaled(As, yr)
+    for rows, cols, Q in own:
+        if Q is not None:
+            x[cols] = lstsq_scaled(A[np.ix_(rows, cols)], y[rows] - A[rows][:, shared] @ x[shared])
+    return x
+
+
 def constrained_lstsq(A: FloatArray, y: FloatArray, G: FloatArray | None = None,
-                      h: FloatArray | None = None) -> FloatArray:
+                      h: FloatArray | None = None,
+                      per_run: tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]] | None = None
+                      ) -> FloatArray:
     """``min |A x - y|`` subject to ``G x >= h``: the unconstrained solution
-    (:func:`lstsq_scaled`) when it satisfies the constraints, else the exact solution of the
+    (:func:`lstsq_scaled`, or :func:`lstsq_per_run` with ``per_run = (row_run, column_run)``)
+    when it satisfies the constraints, else the exact solution of the
     inequality-constrained problem (Lawson & Hanson, *Solving Least Squares Problems*, 1974,
     ch. 23: LSI to least distance to NNLS), with the columns scaled to unit norm (and, should
     rounding leave an active constraint a hair outside, solved again a relative 1e-9 inside).
     Columns the rows do not determine (rank-revealing QR) are set to 0. Infeasible
     constraints (only possible among held values) leave the unconstrained solution, which the
     stage then reports as not valid."""
-    x = lstsq_scaled(A, y)
+    x = lstsq_scaled(A, y) if per_run is None else lstsq_per_run(A, y, *per_run)
     if G is None or not len(G) or np.all(G @ x >= h):
         return x
     from scipy.linalg import qr, solve_triangular
@@ -523,7 +554,7 @@ class Fitter:
         def solve(z):
             nl = {**fixed_nl, **dict(zip(nl_names, z, strict=True))}
             names, Aw, yw, blocks, sizes, G, h = self.system(model, nl)
-            x = constrained_lstsq(Aw[keep], yw[keep], G, h)
+            x = constrained_lstsq(Aw[keep], yw[keep], G, h, _per_run(names, rr[keep]))
             return names, x, Aw @ x - yw, blocks, sizes
 
         shape_rows = self._slip_rows(model, keep)
@@ -626,26 +657,77 @@ class Fitter:
         by the linear parameters fitted on the folds without it. The nonlinear parameters stay
         at ``nl`` (from all runs): two or three numbers fitted on thousands of equations leak
         next to nothing into the held-out rows, and refitting them per fold would multiply the
-        cost."""
+        cost.
+
+        Coefficients fitted per run (:func:`stickslip.effects.per_run_name`: a run's own
+        ripple phase) cannot come from other runs: a held-out run's are **cross-fitted within
+        it** (:meth:`_cross_fit_per_run`), so no row is predicted by coefficients fitted to
+        it."""
         return self._once(("held_out", model, folds, tuple(sorted(nl.items()))),
                           lambda: self._cross_validate(model, folds, nl))
 
     def _cross_validate(self, model: Model, folds: int, nl: Mapping[str, float]
                         ) -> FloatArray:
-        _, Aw, yw, blocks, sizes, G, h = self.system(model, nl)
+        names, Aw, yw, blocks, sizes, G, h = self.system(model, nl)
         rr = self.row_runs()
         units, unit_run = self.row_units()
         block_of = np.repeat(np.arange(len(blocks)), sizes)
         n = self.obs.n_runs
         fold_of = np.arange(n) % folds
         out = np.zeros((unit_run.size, len(blocks)))
+        own_run = _column_runs(names)
         for f in range(min(folds, n)):
             train = (fold_of != f)[rr]
-            r2 = (Aw @ constrained_lstsq(Aw[train], yw[train], G, h) - yw) ** 2
+            r = Aw @ constrained_lstsq(Aw[train], yw[train], G, h, _per_run(names, rr[train])
+                                       ) - yw
             held = ~train
-            np.add.at(out, (units[held], block_of[held]), r2[held])
+            if np.any(own_run >= 0):
+                r = self._cross_fit_per_run(Aw, r, G, h, own_run, held)
+            np.add.at(out, (units[held], block_of[held]), r[held] ** 2)
         out.flags.writeable = False  # kept (:meth:`_once`): shared by whoever asks again
         return out
+
+    def _cross_fit_per_run(self, Aw: FloatArray, r: FloatArray, G: FloatArray, h: FloatArray,
+                           own_run: npt.NDArray[np.int64], held: npt.NDArray[np.bool_]
+                           ) -> FloatArray:
+        """The held-out residuals ``r`` (per-run coefficients of the held-out runs at 0) with
+        each held-out run's own coefficients fitted on the stretches of one parity (the test
+        units' stretches of ``unit_s``, alternately) and predicting the other, and the other
+        way round, the other coefficients as fitted on the training runs. A run of one stretch
+        keeps ``r``: nothing of it is left to fit its coefficients on."""
+        rr = self.row_runs()
+        codes = np.concatenate([blk.unit for blk in self.obs.blocks().values()])
+        parity = (codes % 1_000_000) % 2
+        out = r.copy()
+        for k in np.unique(rr[held]):
+            cols = np.flatnonzero(own_run == k)
+            if not cols.size:
+                continue
+            others = np.ones(G.shape[1], bool)
+            others[cols] = False
+            own_g = ~np.any(G[:, others] != 0, axis=1) if G.size else np.zeros(0, bool)
+            rows = held & (rr == k)
+            for p in (0, 1):
+                fit_on, predict = rows & (parity != p), rows & (parity == p)
+                if not fit_on.any() or not predict.any():
+                    continue
+                c = constrained_lstsq(Aw[fit_on][:, cols], -r[fit_on], G[own_g][:, cols],
+                                      h[own_g])
+                out[predict] = r[predict] + Aw[predict][:, cols] @ c
+        return out
+
+
+def _column_runs(names: Sequence[str]) -> npt.NDArray[np.int64]:
+    """Each coefficient's run when it is fitted per run (:func:`run_of_name`), else -1."""
+    return np.array([-1 if (k := run_of_name(c)) is None else k for c in names], dtype=np.int64)
+
+
+def _per_run(names: Sequence[str], row_run: npt.NDArray[np.int64]
+             ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]] | None:
+    """``per_run`` of :func:`constrained_lstsq` for a design with coefficients fitted per run,
+    else None."""
+    column_run = _column_runs(names)
+    return (row_run, column_run) if np.any(column_run >= 0) else None
 
 
 def _in_upper(name: str) -> bool:

@@ -238,7 +238,11 @@ def sweep_diagram(model: SimulationModel, u_max: float, step: float, u_min: floa
     law = model.steady_law()
     u_min = step if u_min is None else u_min
     grid = np.round(np.arange(u_min, u_max + 0.5 * step, step), 9)
-    opts = {"rtol": 1e-8, "atol": 1e-11, "tol": 1e-4, "t_max": 1500.0, "sample_dt": 5e-3,
+    # A friction that varies with the angle repeats a cycle only to within its ripple (each
+    # cycle starts at another angle): a steady state is one whose periods and maxima agree to
+    # twice the ripple, or none would ever be reached.
+    tol = max(1e-4, 2.0 * float(getattr(law, "ripple", 0.0)))
+    opts = {"rtol": 1e-8, "atol": 1e-11, "tol": tol, "t_max": 1500.0, "sample_dt": 5e-3,
             "lower": law}
     rows, last_cycle = [], None
     for branch, voltages in (("sweep_up", grid), ("sweep_down", grid[::-1])):

@@ -180,6 +180,9 @@ class Observations:
     breakaway: EquationBlock
     stick_time: FloatArray  # per break-away [s]
     breakaway_sample: npt.NDArray[np.int64]
+    #: Where the runs' angles are counted from, as the log declares it (``condition.yaml``'s
+    #: ``angle_zero``: ``"per_run"``, ``"shared"``), or None.
+    angle_zero: str | None = None
 
     @property
     def n_runs(self) -> int:
@@ -365,4 +368,5 @@ def observations(condition: Condition, k_m: float, settings: DiscrepancySettings
         condition.id, runs, [r.purpose for r in condition.runs], float(k_m), t, run_of,
         cat["omega_l"], cat["omega_u"], cat["theta_l"], alpha, cat["u"], dt, first, upper,
         lower, breakaway, np.asarray(b_ts, float), np.asarray(b_idx, np.int64),
+        condition.info.angle_zero,
     )

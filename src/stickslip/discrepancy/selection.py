@@ -3,6 +3,7 @@ model (Wilcoxon over test units), its signature, the verdict (:func:`diagnose`).
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import math
@@ -39,9 +40,11 @@ class Test:
     fit: Fit
     held_out: FloatArray
     order: int = 1  # of the candidate's form (harmonics): the one the held-out gain chose
+    per_run: bool = False  # its coefficients fitted once per run (the form it chose)
 
     def to_dict(self, alpha: float, min_gain: float) -> dict[str, Any]:
         return {"candidate": self.candidate, "against": self.base, "order": self.order,
+                "per_run": self.per_run,
                 "statistic": {"held_out_gain": self.gain, "wilcoxon_p": self.p_value},
                 "threshold": {"held_out_gain": min_gain, "wilcoxon_p": alpha},
                 "signature": self.signature, "signature_note": self.signature_note,
@@ -62,30 +65,44 @@ def _held_out_test(base_held: FloatArray, held: FloatArray) -> tuple[float, floa
     return gain, p
 
 
-def _fit_order(fitter: Fitter, base: Model, candidate: str, settings: DiscrepancySettings
-               ) -> tuple[int, Fit, FloatArray]:
-    """The candidate's fit and held-out sums at the order of its form the held-out gain
-    supports: each higher order (:attr:`stickslip.effects.Effect.orders`) only if it cuts the
-    held-out sum of squares in the candidate's blocks by more than ``min_gain``."""
-    orders = REGISTRY[candidate].orders if candidate in REGISTRY else (1,)
+def _fit_order(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
+               settings: DiscrepancySettings) -> tuple[int, bool, Fit, FloatArray]:
+    """The candidate's order, form, fit and held-out sums. In each of its forms
+    (:meth:`stickslip.effects.Effect.per_run_forms`: coefficients once for every run or once
+    per run) the order the held-out gain supports: each higher order
+    (:attr:`stickslip.effects.Effect.orders`) only if its held-out gain over the order below
+    exceeds ``min_gain``; of the forms, the one of the larger held-out gain over the base.
+    Gains are the test's own statistic in the candidate's blocks, a median over test units: a
+    sum of squares would be decided by the few units no model predicts (a condition's only
+    run in one direction, whose break-aways dwarf the rest)."""
+    effect = REGISTRY.get(candidate)
+    orders = effect.orders if effect else (1,)
+    forms = effect.per_run_forms(fitter.obs) if effect else (False,)
     cols = [BLOCKS.index(b) for b in ACTS_IN[candidate]]
-    chosen: tuple[int, Fit, FloatArray] | None = None
-    for order in orders:
-        model = base.with_(candidate, order)
+
+    def attempt(order: int, per_run: bool) -> tuple[int, bool, Fit, FloatArray]:
+        model = base.with_(candidate, order, per_run)
         fit = fitter.fit(model, covariance=candidate != "generic")
-        held = fitter.cross_validate(model, settings.folds, fit.nl)
-        if chosen is not None:
-            before, now = chosen[2][:, cols].sum(), held[:, cols].sum()
-            if not now < (1.0 - settings.min_gain) * before:
+        return order, per_run, fit, fitter.cross_validate(model, settings.folds, fit.nl)
+
+    def gain(over: FloatArray, c: tuple[int, bool, Fit, FloatArray]) -> float:
+        return _held_out_test(over[:, cols].sum(axis=1), c[3][:, cols].sum(axis=1))[0]
+
+    def supported(per_run: bool) -> tuple[int, bool, Fit, FloatArray]:
+        chosen = attempt(orders[0], per_run)
+        for order in orders[1:]:
+            higher = attempt(order, per_run)
+            if not gain(chosen[3], higher) > settings.min_gain:
                 break
-        chosen = (order, fit, held)
-    assert chosen is not None
-    return chosen
+            chosen = higher
+        return chosen
+
+    return max((supported(f) for f in forms), key=functools.partial(gain, base_held))
 
 
 def _compare(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
              settings: DiscrepancySettings) -> Test:
-    order, fit, held = _fit_order(fitter, base, candidate, settings)
+    order, per_run, fit, held = _fit_order(fitter, base, base_held, candidate, settings)
     if candidate == "generic":
         # Structure anywhere: each block tested on its own, at alpha / 3.
         tests = [_held_out_test(base_held[:, k], held[:, k]) for k in range(len(BLOCKS))]
@@ -103,10 +120,11 @@ def _compare(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
         else:  # the physics it must show besides a held-out gain (fit: base + candidate)
             sig_ok, note = REGISTRY[candidate].signature(fitter, fit)
     significant = p < settings.alpha and gain > settings.min_gain and sig_ok
-    log.info("%s (order %d) vs %s: held-out gain %.4f, Wilcoxon p %.2e, signature %s -> %s",
-             candidate, order, base.name, gain, p, sig_ok,
+    log.info("%s (order %d%s) vs %s: held-out gain %.4f, Wilcoxon p %.2e, signature %s -> %s",
+             candidate, order, ", per run" if per_run else "", base.name, gain, p, sig_ok,
              "significant" if significant else "not significant")
-    return Test(candidate, base.name, gain, p, sig_ok, note, significant, fit, held, order)
+    return Test(candidate, base.name, gain, p, sig_ok, note, significant, fit, held, order,
+                per_run)
 
 
 @dataclass

@@ -10,7 +10,15 @@ Adding an effect: write a module with a subclass of :class:`Effect`, add an inst
 (and the kernel's slots of the same names); ``tests/test_effects.py`` checks the declaration.
 """
 
-from .base import Constraint, Effect, EffectParameter, NonlinearParameter
+from .base import (
+    PER_RUN_SEPARATOR,
+    Constraint,
+    Effect,
+    EffectParameter,
+    NonlinearParameter,
+    per_run_name,
+    run_of_name,
+)
 from .dwell_stiction import DwellStiction
 from .frictional_memory import FrictionalMemory
 from .motor_lag import MotorLag
@@ -31,7 +39,8 @@ def candidates() -> tuple[Effect, ...]:
 
 
 __all__ = [
-    "REGISTRY", "RIPPLE_BOUND", "Constraint", "DwellStiction", "Effect", "EffectParameter",
-    "FrictionalMemory", "MotorLag", "NonlinearParameter", "PositionFriction", "QuadraticDrag",
-    "StringDamping", "ThermalDrift", "candidates",
+    "PER_RUN_SEPARATOR", "REGISTRY", "RIPPLE_BOUND", "Constraint", "DwellStiction", "Effect",
+    "EffectParameter", "FrictionalMemory", "MotorLag", "NonlinearParameter", "PositionFriction",
+    "QuadraticDrag", "StringDamping", "ThermalDrift", "candidates", "per_run_name",
+    "run_of_name",
 ]

@@ -24,6 +24,10 @@ An effect declares, in the spirit of the docstring of scipy's ``OdeSolver``:
 ``orders``              the orders of its form the diagnosis tries (harmonics of the angle),
                         the one of the smallest held-out error kept; an effect with more than
                         one takes ``order=`` in :meth:`add_columns` and :meth:`constraints`
+``per_run_forms``       whether its coefficients are fitted once for every run and/or once per
+                        run (:meth:`per_run_forms`: a quantity the logs do not fix from run to
+                        run, such as the angle's zero); the form of the smaller held-out error
+                        is kept
 ``drift_fields``        for a drift with the oil's heat, the changes per unit heat the
                         simulated law takes (``drift_tau`` the heat's time constant)
 ``shared``              its extension's parameters that should be the same in every
@@ -54,6 +58,21 @@ import numpy.typing as npt
 FloatArray = npt.NDArray[np.float64]
 #: A linear inequality ``sum(coefficient * parameter) >= bound`` on the fitted coefficients.
 Constraint = tuple[dict[str, float], float]
+
+
+#: A coefficient fitted once per run is named ``<name>@<run index>`` (:func:`per_run_name`).
+PER_RUN_SEPARATOR = "@"
+
+
+def per_run_name(name: str, run: int) -> str:
+    """The name of coefficient ``name`` of run ``run`` (its index in the condition)."""
+    return f"{name}{PER_RUN_SEPARATOR}{run:04d}"
+
+
+def run_of_name(name: str) -> int | None:
+    """The run index of a coefficient fitted per run (:func:`per_run_name`), else None."""
+    _, sep, tail = name.rpartition(PER_RUN_SEPARATOR)
+    return int(tail) if sep else None
 
 
 @dataclass(frozen=True, slots=True)
@@ -120,6 +139,12 @@ class Effect:
         """The true model at ``strength`` (``phase`` [rad] where it has one; ``T_sl`` [N m]
         the plain law's static level): ``(ExtendedStribeck fields, Parameters fields)``."""
         return {}, {}
+
+    def per_run_forms(self, obs: Any) -> tuple[bool, ...]:
+        """The forms the diagnosis tries for these observations: its coefficients once for
+        every run (False) and/or once per run (True; each named :func:`per_run_name`, fitted
+        in the runs of its own and cross-fitted within a held-out run). Default: once."""
+        return (False,)
 
     def motor_lag(self, strength: float) -> float:
         """Time constant [s] of a first-order lag of the motor torque (0: none)."""

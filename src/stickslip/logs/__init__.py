@@ -4,7 +4,8 @@ One *condition* (a normal force at the brake, a temperature band, a lubricant; M
 al. 2006, sections 2 and 5.2) is one folder ``data/raw/<condition>/`` holding
 
 - ``condition.yaml``: ``id``, ``normal_force_N``, ``temperature_C: [low, high]``,
-  ``lubricant``, ``known`` (parameters fixed by other means, e.g. ``k_m``), optional ``notes``;
+  ``lubricant``, ``known`` (parameters fixed by other means, e.g. ``k_m``), optional ``notes``
+  and ``angle_zero`` (``per_run`` or ``shared``: where the runs' angles are counted from);
 - ``runs.csv``: one row per run, in the order in which the runs were recorded, with columns
   ``run, file, purpose, u_c, start`` (and optionally ``started_at``);
 - one CSV file per run (``.csv`` or ``.csv.gz``) with columns ``t`` [s], ``u`` [V],
@@ -52,6 +53,7 @@ from .loader import discover_conditions, load_condition
 from .messages import LogFormatError, Problem, cut, g6, quote
 from .settings import LoaderSettings
 from .vocabulary import (
+    ANGLE_ZEROS,
     CONDITION_FILE,
     LOG_COLUMNS,
     MANIFEST_COLUMNS,
@@ -62,6 +64,7 @@ from .vocabulary import (
 from .writers import write_condition, write_run_csv
 
 __all__ = [
+    "ANGLE_ZEROS",
     "CONDITION_FILE",
     "LOG_COLUMNS",
     "MANIFEST_COLUMNS",

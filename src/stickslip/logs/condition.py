@@ -12,7 +12,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from .vocabulary import LOG_COLUMNS, PURPOSES, STARTS
+from .vocabulary import ANGLE_ZEROS, LOG_COLUMNS, PURPOSES, STARTS
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -39,6 +39,10 @@ class ConditionInfo:
         and inertias only up to one common factor, so at least one scale-carrying parameter.
     notes : str
         Free text.
+    angle_zero : str or None
+        Where the runs' angles are counted from (``ANGLE_ZEROS``): ``"per_run"``, each run
+        from a zero of its own (incremental encoders reset at each run), ``"shared"``, one
+        zero for every run; None when not declared.
     path : pathlib.Path or None
         The condition folder it was read from (None when built in memory).
     extra : dict
@@ -51,8 +55,14 @@ class ConditionInfo:
     lubricant: str
     known: dict[str, float]
     notes: str = ""
+    angle_zero: str | None = None
     path: Path | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.angle_zero is not None and self.angle_zero not in ANGLE_ZEROS:
+            raise ValueError(f"angle_zero must be one of {ANGLE_ZEROS} or None, got "
+                             f"{self.angle_zero!r}")
 
 
 def _frozen_array(values: npt.ArrayLike, name: str) -> FloatArray:

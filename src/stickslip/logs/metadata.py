@@ -16,7 +16,7 @@ from .condition import ConditionInfo
 from .files import read_folder_file
 from .messages import Collector, cut, g6, quote
 from .settings import LoaderSettings
-from .vocabulary import CONDITION_FILE, REQUIRED_KEYS
+from .vocabulary import ANGLE_ZEROS, CONDITION_FILE, REQUIRED_KEYS
 
 __all__ = ["read_info"]
 
@@ -208,9 +208,16 @@ def read_info(
     if not isinstance(notes, str):
         out.add(path, "key 'notes'", f"must be text, got {type(notes).__name__}")
 
+    angle_zero = data.get("angle_zero")
+    if angle_zero is not None and angle_zero not in ANGLE_ZEROS:
+        out.add(path, "key 'angle_zero'",
+                f"must be one of {', '.join(ANGLE_ZEROS)} (per_run: each run's angles counted "
+                f"from a zero of its own, as incremental encoders reset at each run; shared: "
+                f"one zero for every run), got {quote(angle_zero)}")
+
     if len(out.problems) > n_before:
         return None
-    extra = {k: v for k, v in data.items() if k not in (*REQUIRED_KEYS, "notes")}
+    extra = {k: v for k, v in data.items() if k not in (*REQUIRED_KEYS, "notes", "angle_zero")}
     return ConditionInfo(
         id=cid,
         normal_force_N=float(force),
@@ -218,6 +225,7 @@ def read_info(
         lubricant=lub,
         known={str(k): float(v) for k, v in known.items()},
         notes=notes,
+        angle_zero=angle_zero,
         path=folder,
         extra=extra,
     )

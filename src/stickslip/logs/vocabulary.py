@@ -27,6 +27,10 @@ PURPOSES: tuple[str, ...] = ("identification", "steady_state")
 STARTS: tuple[str, ...] = ("rest", "spun_up")
 LOG_SUFFIXES: tuple[str, ...] = (".csv", ".csv.gz")
 REQUIRED_KEYS: tuple[str, ...] = ("id", "normal_force_N", "temperature_C", "lubricant", "known")
+#: Values of the optional ``angle_zero`` of ``condition.yaml``: every run's angles counted from
+#: a zero of its own (incremental encoders reset at each run), or from one zero for all runs
+#: (an absolute encoder, counters kept across runs, angles referred to an index mark).
+ANGLE_ZEROS: tuple[str, ...] = ("per_run", "shared")
 
 
 def is_log_name(name: str) -> bool:

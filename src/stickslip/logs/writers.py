@@ -85,6 +85,7 @@ def write_condition(
         "lubricant": info.lubricant,
         "known": {str(k): float(v) for k, v in info.known.items()},
         "notes": info.notes,
+        **({"angle_zero": info.angle_zero} if info.angle_zero else {}),
         **info.extra,
     }
     (folder / CONDITION_FILE).write_text(

@@ -60,7 +60,10 @@ def plot_evidence(document: Mapping[str, Any], evidence: pd.DataFrame):
             x_unit, title = "rad/s", "(a) friction-velocity loops"
         elif name == "position_friction":
             ax0.plot(lo.theta_l, r, color=COLORS["lower"], **dot)
-            x_label, x_unit = r"lower-disc angle $\theta_l$ mod $2\pi$", "rad"
+            lined_up = document.get("candidates", {}).get(name, {}).get("per_run", False)
+            x_label, x_unit = (r"lower-disc angle $\theta_l$"
+                               + (", each run's fitted phase lined up," if lined_up else "")
+                               + r" mod $2\pi$"), "rad"
             title = "(a) slip residual against angle"
         elif name == "thermal_drift":
             ax0.plot(lo.t / 60.0, r, color=COLORS["lower"], **dot)
