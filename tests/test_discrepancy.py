@@ -206,6 +206,29 @@ def test_gain_is_measured_on_the_diagram():
     assert "frictional memory" in doc["summary"]
 
 
+def test_a_thermal_drift_beyond_the_linear_range_is_fitted_to_second_order():
+    """A drift strong enough that friction is plainly nonlinear in the oil's heat (the rig's
+    viscosity falls exponentially, by a factor e and more over a condition): the candidate's
+    order 2 (Theta and Theta^2), nothing left for the generic terms, and a simulated law
+    valid at every run's heat."""
+    rng = np.random.default_rng([SESSION_SEED, zlib.crc32(b"strong thermal drift")])
+    strength, seed = float(rng.uniform(0.15, 0.25)), int(rng.integers(0, 2**31))
+    protocol = "AB"[int(rng.integers(0, 2))]
+    where = (f"thermal_drift strength {strength:.4g}, rig seed {seed}, protocol {protocol} "
+             f"(STICKSLIP_TEST_SEED={SESSION_SEED})")
+    cond = condition_with("thermal_drift", strength, seed, protocol)
+    d = D.diagnose(D.observations(cond, NOMINAL.k_m), {"omega_sl": 1.0, "delta_sl": 1.5},
+                   held=HELD_ONE_DIRECTION if protocol == "B" else None)
+    p = D.extension_parameters(d.extended)["thermal_drift"]
+    assert d.verdict == ["thermal_drift"] and p["thermal_order"] == 2, (where, p)
+    assert not d.residual_structure, (where, [(t.candidate, t.gain, t.p_value) for t in d.tests])
+    model = D.simulation_model(d.fitter, d.extended, NOMINAL)
+    assert {"d2_b_l", "d2_T_cl"} <= set(model.thermal), model.thermal
+    for run in model.heat_of_run:
+        law = model.law_of_run(run)
+        assert law.T_cl >= 0 and law.b_l >= 0, (where, run, law)
+
+
 def test_a_named_position_friction_is_simulated_by_sweeps():
     """Position friction named (with its phase per run in protocol B): its orbits are not
     periodic in the state, so the extended diagram comes from sweeps and says why; their

@@ -45,7 +45,9 @@ predicts, with few parameters and in a general form, not the virtual set-up's ex
 ``thermal_drift``      friction drifts with the oil temperature, taken as the friction power
                        low-passed over the condition's timeline (``started_at``; pauses cool),
                        ``Theta``, normalised to mean 1: changes of ``b_l``, ``T_cl``, the
-                       Stribeck velocity and the static level proportional to ``Theta``
+                       Stribeck velocity and the static level proportional to ``Theta``, or
+                       to ``Theta`` and ``Theta^2`` where the held-out gain supports it
+                       (friction nonlinear in the temperature)
 ``string_damping``     a torque ``c alpha_dot`` in both equations, with opposite signs
                        (its signature: ``c`` fitted in either equation alone is positive and
                        the two agree)

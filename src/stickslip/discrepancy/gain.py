@@ -44,7 +44,7 @@ class SimulationModel:
 
     params: Parameters
     lower: StribeckViscous | ExtendedStribeck
-    thermal: Mapping[str, float] | None = None  # d_b_l, d_T_cl, d_log_omega_sl
+    thermal: Mapping[str, float] | None = None  # d_ and d2_ b_l, T_cl, log_omega_sl
     heat_of_run: Mapping[str, float] = field(default_factory=dict)
 
     def law_at(self, heat: float) -> StribeckViscous | ExtendedStribeck:
@@ -52,9 +52,13 @@ class SimulationModel:
         if not self.thermal:
             return self.lower
         th = self.thermal
-        return replace(self.lower, b_l=self.lower.b_l + th["d_b_l"] * heat,
-                       T_cl=self.lower.T_cl + th["d_T_cl"] * heat,
-                       omega_sl=self.lower.omega_sl * math.exp(th["d_log_omega_sl"] * heat))
+
+        def change(name: str) -> float:  # a polynomial in the heat (linear, or order 2)
+            return th[f"d_{name}"] * heat + th.get(f"d2_{name}", 0.0) * heat**2
+
+        return replace(self.lower, b_l=self.lower.b_l + change("b_l"),
+                       T_cl=self.lower.T_cl + change("T_cl"),
+                       omega_sl=self.lower.omega_sl * math.exp(change("log_omega_sl")))
 
     def law_of_run(self, run: str) -> StribeckViscous | ExtendedStribeck:
         return self.law_at(self.heat_of_run.get(run, 1.0))
@@ -101,7 +105,7 @@ def simulation_model(fitter: Fitter, fit: Fit, base: Parameters,
     ids = [r.run for r in obs.runs]
     heat_of_run = {ids[k]: float(np.mean(heat[obs.run_of_sample == k]))
                    for k in range(obs.n_runs) if not steady_runs or ids[k] in steady_runs}
-    thermal = {n: p[drift.name][n] for n in drift.drift_fields}
+    thermal = {n: p[drift.name][n] for n in drift.drift_fields if n in p[drift.name]}
     model = SimulationModel(params, lower, thermal, heat_of_run)
     for run, h in [*heat_of_run.items(), ("steady mean", None)]:
         law = model.steady_law() if h is None else model.law_at(h)
