@@ -168,6 +168,24 @@ def test_position_friction_finds_the_ripple_order_and_its_phase_form(other):
     assert abs(p["ripple"] - strength) < max(4 * p["ripple_se"], 0.1 * strength), (where, p)
 
 
+def test_an_index_channel_refers_every_run_to_the_mark():
+    """Protocol B's encoders restart at 0 in each run, but the log has the lower encoder's
+    index channel: the angles are referred to the mark, so one phase for every run is fitted,
+    and it is the rig's (0 at the mark) within 0.1 rad."""
+    strength, seed, _, law = draw("position_friction", other=True)
+    protocol, sensing = PROTOCOLS["B"]
+    spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect("position_friction", strength, law=law))
+    runs = rig.record_condition(spec, dataclasses.replace(sensing, index_channel=True),
+                                protocol, seed)
+    obs = D.observations(Condition(INFO, tuple(r.run for r in runs)), NOMINAL.k_m)
+    assert obs.angle_zero == "shared"
+    d = D.diagnose(obs, {"omega_sl": 1.0, "delta_sl": 1.5}, held=HELD_ONE_DIRECTION)
+    where = f"position_friction strength {strength:.4g}, rig seed {seed}, protocol B + index"
+    p = D.extension_parameters(d.extended)["position_friction"]
+    assert d.verdict == ["position_friction"] and not p["phase_per_run"], (where, p)
+    assert abs(np.angle(np.exp(1j * p["ripple_phase"]))) < 0.1, (where, p)
+
+
 def test_per_run_coefficients_are_solved_as_one_system():
     """The per-run solve (each run's own columns projected out of its rows) gives the one
     solve's solution."""

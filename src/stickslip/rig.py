@@ -13,7 +13,8 @@ It is the model of :mod:`stickslip.simulate` plus what a real laboratory adds:
     By default every run starts at the same physical angle, which the log's angles give (an
     index-aligned encoder); with ``zero_per_run`` the discs keep the angle where the last run
     left them and each run's log starts at 0 (incremental encoders reset at the run's start),
-    so the physical phase of an angle-dependent friction differs between runs and is unknown.
+    so the physical phase of an angle-dependent friction differs between runs and is unknown,
+    unless the log has the lower encoder's index channel (``index_channel``).
 
 **Protocols** (:class:`Protocol`)
     Identification runs: a voltage staircase up and down from rest, the same at negative
@@ -73,7 +74,7 @@ import yaml
 from scipy.signal import lfilter
 
 from .effects import REGISTRY
-from .logs import ConditionInfo, Run, write_condition
+from .logs import INDEX_CHANNEL, ConditionInfo, Run, write_condition
 from .model import NOMINAL, ExtendedStribeck, Parameters, parameter_set
 from .signals import quantise
 from .simulate import State, VoltageSchedule, simulate
@@ -104,6 +105,10 @@ class Sensing:
     # Whether each run's logged angles start at 0 while the discs keep their physical angle
     # from the last run (incremental encoders reset per run; module docstring).
     zero_per_run: bool = False
+    # Whether the log has the lower encoder's index channel (stickslip.logs.INDEX_CHANNEL: 1 at
+    # the samples where the disc has passed its index mark, at physical angle 0, since the
+    # sample before).
+    index_channel: bool = False
 
     @property
     def u_quantum(self) -> float:
@@ -271,11 +276,20 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
             theta_l=quantise(theta_l, 2.0 * np.pi / sensing.counts_per_rev_lower, phases[1]),
             u_c=item["u_c"],
             started_at=clock.isoformat(timespec="seconds") if sensing.log_started_at else None,
+            channels={INDEX_CHANNEL: _index_pulses(res.theta_l)} if sensing.index_channel
+            else {},
         )
         z_l = _between_runs(lower, res.final_state.z_l, protocol.pause_s)
         out.append(RecordedRun(run, applied, tuple(res.final_state.z_l)))
         clock += timedelta(seconds=item["duration"] + protocol.pause_s)
     return out
+
+
+def _index_pulses(theta_l: FloatArray) -> FloatArray:
+    """An index channel: 1 at the samples where the physical angle ``theta_l`` has crossed a
+    multiple of 2 pi (the mark) since the sample before, else 0."""
+    turn = np.floor(np.asarray(theta_l, float) / (2.0 * np.pi))
+    return np.concatenate([[0.0], (np.diff(turn) != 0).astype(float)])
 
 
 def _first_order_lag(u: FloatArray, dt: float, tau: float) -> FloatArray:

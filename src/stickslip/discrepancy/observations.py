@@ -16,7 +16,7 @@ from scipy.optimize import least_squares
 from scipy.signal import lfilter
 
 from ..identify import Prepared, prepare_run
-from ..logs import Condition, Run
+from ..logs import INDEX_CHANNEL, Condition, Run
 from ..signals import angle_step, intervals
 from ..weakform import run_windows, window_length
 from .settings import DiscrepancySettings
@@ -180,8 +180,9 @@ class Observations:
     breakaway: EquationBlock
     stick_time: FloatArray  # per break-away [s]
     breakaway_sample: npt.NDArray[np.int64]
-    #: Where the runs' angles are counted from, as the log declares it (``condition.yaml``'s
-    #: ``angle_zero``: ``"per_run"``, ``"shared"``), or None.
+    #: Where the runs' angles are counted from (``"per_run"``, ``"shared"``, or None: not
+    #: known): ``"shared"`` when the runs' angles were referred to the lower encoder's index
+    #: mark (:func:`index_offsets`), else as ``condition.yaml``'s ``angle_zero`` declares.
     angle_zero: str | None = None
 
     @property
@@ -259,7 +260,10 @@ def observations(condition: Condition, k_m: float, settings: DiscrepancySettings
     starts = _start_times(condition.runs)
     first = np.cumsum([0] + [len(r.t) for r in runs[:-1]]).astype(np.int64)
     cat = {name: np.concatenate([getattr(r, name) for r in runs])
-           for name in ("omega_l", "omega_u", "theta_l", "u")}
+           for name in ("omega_l", "omega_u", "u")}
+    offsets = index_offsets(condition.runs)
+    cat["theta_l"] = np.concatenate([r.theta_l - (offsets[k] if offsets else 0.0)
+                                     for k, r in enumerate(runs)])
     alpha = np.concatenate([r.alpha for r in runs])
     t = np.concatenate([r.t - r.t[0] + s for r, s in zip(runs, starts, strict=True)])
     dt = np.concatenate([np.full(len(r.t), float(np.median(np.diff(r.t)))) for r in runs])
@@ -368,5 +372,27 @@ def observations(condition: Condition, k_m: float, settings: DiscrepancySettings
         condition.id, runs, [r.purpose for r in condition.runs], float(k_m), t, run_of,
         cat["omega_l"], cat["omega_u"], cat["theta_l"], alpha, cat["u"], dt, first, upper,
         lower, breakaway, np.asarray(b_ts, float), np.asarray(b_idx, np.int64),
-        condition.info.angle_zero,
+        "shared" if offsets else condition.info.angle_zero,
     )
+
+
+def index_offsets(runs: Sequence[Run]) -> list[float] | None:
+    """Per run, the logged lower-disc angle of its index mark [rad, mod 2 pi]: the circular mean
+    of ``theta_l`` at the samples the index channel (:data:`stickslip.logs.INDEX_CHANNEL`)
+    marks, which averages the pulse's timing within a sample interval; a run that never turns
+    a revolution may have no pulse (0: its angle is of no use to a ripple anyway). None unless
+    every run has the channel and every run that turns a revolution has a pulse."""
+    out = []
+    for run in runs:
+        index = run.channels.get(INDEX_CHANNEL)
+        if index is None:
+            return None
+        theta = np.asarray(run.theta_l, float)
+        marks = np.flatnonzero(np.asarray(index) != 0)
+        if not marks.size:
+            if np.ptp(theta) >= 2.0 * math.pi:
+                return None
+            out.append(0.0)
+            continue
+        out.append(float(np.angle(np.mean(np.exp(1j * theta[marks])))))
+    return out

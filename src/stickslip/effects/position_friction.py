@@ -53,8 +53,9 @@ class PositionFriction(Effect):
     the ripple must vary within the run), in the runs that turn :data:`MIN_TRAVEL_REV`
     revolutions; a held-out run's coefficients are fitted on half of its stretches and
     predict the other half (:meth:`stickslip.discrepancy.Fitter.cross_validate`).
-    ``condition.yaml``'s ``angle_zero`` says which form applies (``per_run``, ``shared``);
-    undeclared, both are tried (:meth:`per_run_forms`)."""
+    ``condition.yaml``'s ``angle_zero`` says which form applies (``per_run``, ``shared``), or
+    the lower encoder's index channel, to which the angles are then referred (``shared``);
+    neither, both are tried (:meth:`per_run_forms`)."""
 
     name = "position_friction"
     strength = ("relative amplitude of the friction ripple over one revolution", "-")

@@ -55,6 +55,7 @@ from .settings import LoaderSettings
 from .vocabulary import (
     ANGLE_ZEROS,
     CONDITION_FILE,
+    INDEX_CHANNEL,
     LOG_COLUMNS,
     MANIFEST_COLUMNS,
     MANIFEST_FILE,
@@ -66,6 +67,7 @@ from .writers import write_condition, write_run_csv
 __all__ = [
     "ANGLE_ZEROS",
     "CONDITION_FILE",
+    "INDEX_CHANNEL",
     "LOG_COLUMNS",
     "MANIFEST_COLUMNS",
     "MANIFEST_FILE",

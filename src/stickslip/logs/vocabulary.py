@@ -31,6 +31,10 @@ REQUIRED_KEYS: tuple[str, ...] = ("id", "normal_force_N", "temperature_C", "lubr
 #: a zero of its own (incremental encoders reset at each run), or from one zero for all runs
 #: (an absolute encoder, counters kept across runs, angles referred to an index mark).
 ANGLE_ZEROS: tuple[str, ...] = ("per_run", "shared")
+#: Optional channel of a run's log: the lower encoder's index output, nonzero at the samples
+#: where the disc passed its index mark (once per revolution). With it every run's angle can be
+#: referred to the mark, whatever the counter's zero.
+INDEX_CHANNEL = "theta_l_index"
 
 
 def is_log_name(name: str) -> bool:
