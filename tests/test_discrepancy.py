@@ -199,6 +199,15 @@ def test_per_run_coefficients_are_solved_as_one_system():
     y = rng.normal(size=row_run.size)
     x = D.lstsq_per_run(A, y, row_run, column_run)
     assert_allclose(x, D.lstsq_scaled(A, y), rtol=1e-9, atol=1e-12)
+    # With constraints active on the shared coefficients only, then on a run's own too.
+    eye = np.eye(column_run.size)
+    for own in ([], [5]):
+        G = np.vstack([eye[:2], -eye[own]])
+        h = np.concatenate([x[:2] + 0.1 / np.abs(A[:, :2]).max(axis=0), -x[own] + 1e-3])
+        one = D.constrained_lstsq(A, y, G, h)
+        assert np.all(G @ one >= h - 1e-12)
+        assert_allclose(D.constrained_lstsq(A, y, G, h, (row_run, column_run)), one,
+                        rtol=1e-7, atol=1e-10)
 
 
 def test_gain_is_measured_on_the_diagram():

@@ -83,6 +83,36 @@ def lstsq_scaled(A: FloatArray, y: FloatArray) -> FloatArray:
 _CONSTRAINT_MARGIN = 1e-9
 
 
+def _project_out_per_run(A: FloatArray, y: FloatArray, row_run: npt.NDArray[np.int64],
+                         column_run: npt.NDArray[np.int64]):
+    """The shared columns and right-hand side with each run's own columns projected out of
+    its rows (:func:`lstsq_per_run`), and per run its rows, columns and orthonormal basis."""
+    shared = np.flatnonzero(column_run < 0)
+    As, yr = A[:, shared].copy(), y.astype(float).copy()
+    own: list[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], FloatArray]] = []
+    for k in np.unique(column_run[column_run >= 0]):
+        rows, cols = np.flatnonzero(row_run == k), np.flatnonzero(column_run == k)
+        L = A[np.ix_(rows, cols)]
+        U, sv, _ = np.linalg.svd(L / np.maximum(np.linalg.norm(L, axis=0), 1e-300),
+                                 full_matrices=False)
+        if sv.size and sv[0] > 0:
+            Q = U[:, sv > 1e-10 * sv[0]]
+            As[rows] -= Q @ (Q.T @ As[rows])
+            yr[rows] -= Q @ (Q.T @ yr[rows])
+            own.append((rows, cols, Q))
+    return shared, As, yr, own
+
+
+def _with_per_run(A: FloatArray, y: FloatArray, shared: npt.NDArray[np.int64],
+                  x_shared: FloatArray, own) -> FloatArray:
+    """The whole solution: the shared coefficients, then each run's own on its rows."""
+    x = np.zeros(A.shape[1])
+    x[shared] = x_shared
+    for rows, cols, _ in own:
+        x[cols] = lstsq_scaled(A[np.ix_(rows, cols)], y[rows] - A[rows][:, shared] @ x_shared)
+    return x
+
+
 def lstsq_per_run(A: FloatArray, y: FloatArray, row_run: npt.NDArray[np.int64],
                   column_run: npt.NDArray[np.int64]) -> FloatArray:
     """:func:`lstsq_scaled` for a design whose columns of ``column_run`` ``k >= 0`` (a run's
@@ -90,25 +120,8 @@ def lstsq_per_run(A: FloatArray, y: FloatArray, row_run: npt.NDArray[np.int64],
     out of its rows, the shared coefficients (``column_run`` -1) solved on what is left, then
     each run's own on its rows. The same solution as one solve, at a cost linear in the runs
     instead of quadratic (a ripple per run adds some hundred columns)."""
-    shared = np.flatnonzero(column_run < 0)
-    As, yr = A[:, shared].copy(), y.astype(float).copy()
-    own: list[tuple[npt.NDArray[np.bool_], npt.NDArray[np.int64], FloatArray | None]] = []
-    for k in np.unique(column_run[column_run >= 0]):
-        rows, cols = row_run == k, np.flatnonzero(column_run == k)
-        L = A[np.ix_(rows, cols)]
-        U, sv, _ = np.linalg.svd(L / np.maximum(np.linalg.norm(L, axis=0), 1e-300),
-                                 full_matrices=False)
-        Q = U[:, sv > 1e-10 * sv[0]] if sv.size and sv[0] > 0 else None
-        if Q is not None:
-            As[rows] -= Q @ (Q.T @ As[rows])
-            yr[rows] -= Q @ (Q.T @ yr[rows])
-        own.append((rows, cols, Q))
-    x = np.zeros(A.shape[1])
-    x[shared] = lstsq_scaled(As, yr)
-    for rows, cols, Q in own:
-        if Q is not None:
-            x[cols] = lstsq_scaled(A[np.ix_(rows, cols)], y[rows] - A[rows][:, shared] @ x[shared])
-    return x
+    shared, As, yr, own = _project_out_per_run(A, y, row_run, column_run)
+    return _with_per_run(A, y, shared, lstsq_scaled(As, yr), own)
 
 
 def constrained_lstsq(A: FloatArray, y: FloatArray, G: FloatArray | None = None,
@@ -117,16 +130,31 @@ def constrained_lstsq(A: FloatArray, y: FloatArray, G: FloatArray | None = None,
                       ) -> FloatArray:
     """``min |A x - y|`` subject to ``G x >= h``: the unconstrained solution
     (:func:`lstsq_scaled`, or :func:`lstsq_per_run` with ``per_run = (row_run, column_run)``)
-    when it satisfies the constraints, else the exact solution of the
+    when it satisfies the constraints (with ``per_run``, the solution of the constraints on
+    the shared coefficients, where it satisfies the others), else the exact solution of the
     inequality-constrained problem (Lawson & Hanson, *Solving Least Squares Problems*, 1974,
     ch. 23: LSI to least distance to NNLS), with the columns scaled to unit norm (and, should
     rounding leave an active constraint a hair outside, solved again a relative 1e-9 inside).
     Columns the rows do not determine (rank-revealing QR) are set to 0. Infeasible
     constraints (only possible among held values) leave the unconstrained solution, which the
     stage then reports as not valid."""
-    x = lstsq_scaled(A, y) if per_run is None else lstsq_per_run(A, y, *per_run)
+    if per_run is None:
+        x = lstsq_scaled(A, y)
+    else:
+        shared, As, yr, own = _project_out_per_run(A, y, *per_run)
+        x = _with_per_run(A, y, shared, lstsq_scaled(As, yr), own)
     if G is None or not len(G) or np.all(G @ x >= h):
         return x
+    if per_run is not None:
+        # The constraints on the shared coefficients alone, each run's own left free (they
+        # only keep a ripple below its bound, rarely active): a relaxation whose solution,
+        # where it satisfies every constraint, is the whole problem's, at the cost of the
+        # shared columns.
+        alone = ~np.any(G[:, per_run[1] >= 0] != 0, axis=1)
+        relaxed = _with_per_run(A, y, shared, constrained_lstsq(As, yr, G[alone][:, shared],
+                                                                h[alone]), own)
+        if np.all(G @ relaxed >= h):
+            return relaxed
     from scipy.linalg import qr, solve_triangular
     from scipy.optimize import nnls
 
@@ -503,8 +531,12 @@ class Fitter:
         yw = np.concatenate([y[b] * self.weights[b] for b in blocks])
         sizes = [A[b].shape[0] for b in blocks]
         rows, rhs = [], []
+        column = {n: j for j, n in enumerate(free)}
         for coef, bound in constraints(self.obs, model, nl, self.ref):
-            row = np.array([coef.get(n, 0.0) for n in free])
+            row = np.zeros(len(free))
+            for n, c in coef.items():
+                if n in column:
+                    row[column[n]] = c
             if not np.any(row):
                 continue
             rows.append(row)

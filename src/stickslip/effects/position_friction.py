@@ -49,10 +49,9 @@ class PositionFriction(Effect):
     **A phase per run.** Incremental encoders restart at 0 in every run, so the same logged
     angle is another place on the brake disc in each run, and one phase for all runs fits
     nothing. The per-run form gives each run its own ``a_h, b_h`` (that run's phase and
-    amplitude), less what of them is a change of that run's friction level (projected out:
-    the ripple must vary within the run), in the runs that turn :data:`MIN_TRAVEL_REV`
-    revolutions; a held-out run's coefficients are fitted on half of its stretches and
-    predict the other half (:meth:`stickslip.discrepancy.Fitter.cross_validate`).
+    amplitude) in the runs that turn :data:`MIN_TRAVEL_REV` revolutions; a held-out run's
+    coefficients are fitted on half of its stretches and predict the other half
+    (:meth:`stickslip.discrepancy.Fitter.cross_validate`).
     ``condition.yaml``'s ``angle_zero`` says which form applies (``per_run``, ``shared``), or
     the lower encoder's index channel, to which the angles are then referred (``shared``);
     neither, both are tried (:meth:`per_run_forms`)."""
@@ -102,7 +101,7 @@ class PositionFriction(Effect):
 
     def constraints(self, obs: Any, nl: Mapping[str, float], ref: Any, order: int = 1,
                     per_run: bool = False) -> list[Constraint]:
-        runs = _turning_runs(obs) if per_run else [None]
+        runs = _turning_runs(obs, ref) if per_run else [None]
         return [({n if k is None else per_run_name(n, k): sign}, -RIPPLE_BOUND / order)
                 for h in range(1, order + 1) for n in _names(h) for k in runs
                 for sign in (1.0, -1.0)]
@@ -155,8 +154,11 @@ class PositionFriction(Effect):
                 "ripple_order": extension.get("ripple_order", 1.0)}
 
 
-def _turning_runs(obs: Any) -> list[int]:
-    """The runs whose lower disc turns at least :data:`MIN_TRAVEL_REV` revolutions."""
+def _turning_runs(obs: Any, ref: Any = None) -> list[int]:
+    """The runs whose lower disc turns at least :data:`MIN_TRAVEL_REV` revolutions (kept on
+    ``ref`` when given: every design and constraint of a fit asks)."""
+    if ref is not None:
+        return ref.once("turning runs", lambda: _turning_runs(obs))
     out = []
     for k in range(obs.n_runs):
         th = obs.theta_l[obs.run_of_sample == k]
@@ -168,21 +170,10 @@ def _turning_runs(obs: Any) -> list[int]:
 def _per_run(obs: Any, ref: Any, name: str, shared: tuple[FloatArray, FloatArray]
              ) -> dict[str, tuple[FloatArray, FloatArray]]:
     """The per-run form's columns of one coefficient: ``shared``'s columns on each turning
-    run's rows alone, less their projection on that run's friction level (the level column
-    in slip, a constant at break-away), so that they fit a ripple within the run, not a
-    change of its level."""
+    run's rows alone. (Not made orthogonal to the run's friction level: over the angles where
+    stick-slip slips a ripple's mean is not 0, and removing it lost a third of a weak ripple's
+    held-out gain and left a level per run for thermal drift to mimic.)"""
     lo, bk = obs.lower, obs.breakaway
-    level = lo.direction * lo.integral(ref.level)
-    out = {}
-    for k in _turning_runs(obs):
-        on_l, on_b = lo.run == k, bk.run == k
-        c_lower = np.where(on_l, shared[0], 0.0)
-        own_level = np.where(on_l, level, 0.0)
-        norm = float(own_level @ own_level)
-        if norm > 0:
-            c_lower -= float(c_lower @ own_level) / norm * own_level
-        c_break = np.where(on_b, shared[1], 0.0)
-        if on_b.any():
-            c_break[on_b] -= float(np.mean(shared[1][on_b]))
-        out[per_run_name(name, k)] = (c_lower, c_break)
-    return out
+    return {per_run_name(name, k): (np.where(lo.run == k, shared[0], 0.0),
+                                    np.where(bk.run == k, shared[1], 0.0))
+            for k in _turning_runs(obs, ref)}
