@@ -199,6 +199,12 @@ def test_per_run_coefficients_are_solved_as_one_system():
     y = rng.normal(size=row_run.size)
     x = D.lstsq_per_run(A, y, row_run, column_run)
     assert_allclose(x, D.lstsq_scaled(A, y), rtol=1e-9, atol=1e-12)
+    # A shared column the runs' own columns span (a break-away level where each run has one
+    # break-away): the one solve's minimum norm, not an unbounded shared coefficient.
+    spanned = A.copy()
+    spanned[:, 2] = A[:, 3::2].sum(axis=1)
+    assert_allclose(D.lstsq_per_run(spanned, y, row_run, column_run),
+                    D.lstsq_scaled(spanned, y), rtol=1e-9, atol=1e-12)
     # With constraints active on the shared coefficients only, then on a run's own too.
     eye = np.eye(column_run.size)
     for own in ([], [5]):

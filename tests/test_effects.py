@@ -118,7 +118,10 @@ def test_candidate_declaration_is_complete(effect):
     units = effect.extension_units
     assert units and all(units.values()), effect.name
     ext = effect.extension(_Fit())
-    assert [k for k in ext if not k.endswith("_se")] == list(units), effect.name
+    # Each key declared, in the declared order (an effect with several forms reports the keys
+    # of the form fitted: here the first).
+    keys = [k for k in ext if not k.endswith("_se")]
+    assert keys == [k for k in units if k in keys], effect.name
     assert all(k.removesuffix("_se") in units for k in ext)
     assert set(effect.law_fields_of(ext)) <= set(effect.law_fields)
     assert set(effect.parameter_fields_of({"c_theta": 0.5})) <= set(effect.parameter_fields)

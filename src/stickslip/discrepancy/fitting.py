@@ -83,10 +83,18 @@ def lstsq_scaled(A: FloatArray, y: FloatArray) -> FloatArray:
 _CONSTRAINT_MARGIN = 1e-9
 
 
+#: A shared column whose norm the projection of the runs' own columns cuts below this fraction
+#: is spanned by them (:func:`_project_out_per_run`).
+_PROJECTED_MIN = 1e-6
+
+
 def _project_out_per_run(A: FloatArray, y: FloatArray, row_run: npt.NDArray[np.int64],
                          column_run: npt.NDArray[np.int64]):
     """The shared columns and right-hand side with each run's own columns projected out of
-    its rows (:func:`lstsq_per_run`), and per run its rows, columns and orthonormal basis."""
+    its rows (:func:`lstsq_per_run`), and per run its rows, columns and orthonormal basis; None
+    when the projection leaves a shared column next to nothing (:data:`_PROJECTED_MIN`): the
+    runs' own columns then span it (a break-away level where each run has one break-away),
+    and only the one solve's minimum norm keeps it at a size the other runs can use."""
     shared = np.flatnonzero(column_run < 0)
     As, yr = A[:, shared].copy(), y.astype(float).copy()
     own: list[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], FloatArray]] = []
@@ -100,6 +108,9 @@ def _project_out_per_run(A: FloatArray, y: FloatArray, row_run: npt.NDArray[np.i
             As[rows] -= Q @ (Q.T @ As[rows])
             yr[rows] -= Q @ (Q.T @ yr[rows])
             own.append((rows, cols, Q))
+    before = np.linalg.norm(A[:, shared], axis=0)
+    if np.any(np.linalg.norm(As, axis=0) < _PROJECTED_MIN * before):
+        return None
     return shared, As, yr, own
 
 
@@ -120,7 +131,10 @@ def lstsq_per_run(A: FloatArray, y: FloatArray, row_run: npt.NDArray[np.int64],
     out of its rows, the shared coefficients (``column_run`` -1) solved on what is left, then
     each run's own on its rows. The same solution as one solve, at a cost linear in the runs
     instead of quadratic (a ripple per run adds some hundred columns)."""
-    shared, As, yr, own = _project_out_per_run(A, y, row_run, column_run)
+    projected = _project_out_per_run(A, y, row_run, column_run)
+    if projected is None:
+        return lstsq_scaled(A, y)
+    shared, As, yr, own = projected
     return _with_per_run(A, y, shared, lstsq_scaled(As, yr), own)
 
 
@@ -138,14 +152,15 @@ def constrained_lstsq(A: FloatArray, y: FloatArray, G: FloatArray | None = None,
     Columns the rows do not determine (rank-revealing QR) are set to 0. Infeasible
     constraints (only possible among held values) leave the unconstrained solution, which the
     stage then reports as not valid."""
-    if per_run is None:
+    projected = None if per_run is None else _project_out_per_run(A, y, *per_run)
+    if projected is None:
         x = lstsq_scaled(A, y)
     else:
-        shared, As, yr, own = _project_out_per_run(A, y, *per_run)
+        shared, As, yr, own = projected
         x = _with_per_run(A, y, shared, lstsq_scaled(As, yr), own)
     if G is None or not len(G) or np.all(G @ x >= h):
         return x
-    if per_run is not None:
+    if per_run is not None and projected is not None:
         # The constraints on the shared coefficients alone, each run's own left free (they
         # only keep a ripple below its bound, rarely active): a relaxation whose solution,
         # where it satisfies every constraint, is the whole problem's, at the cost of the

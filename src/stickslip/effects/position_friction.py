@@ -132,8 +132,8 @@ class PositionFriction(Effect):
                 amp, phase = math.hypot(a, b), math.atan2(-b, a)
                 se = math.hypot(fit.standard_error(ca), fit.standard_error(cb)) / math.sqrt(2)
             if not best or amp > best["ripple"]:
-                best = {"ripple": amp, "ripple_se": se, "ripple_order": float(h),
-                        **({} if runs else {"ripple_phase": phase})}
+                best = {"ripple": amp, "ripple_se": se,
+                        **({} if runs else {"ripple_phase": phase}), "ripple_order": float(h)}
         if not best:
             best = {"ripple": 0.0, "ripple_se": float("nan"), "ripple_order": 1.0}
         return {**best, "harmonics": float(harmonics), "phase_per_run": float(bool(runs)),

@@ -85,9 +85,9 @@ class ThermalDrift(Effect):
         squared (``d2_``, with ``thermal_order`` 2), with standard errors."""
         order = 2 if "d2_b_l" in fit.names else 1
         p = {"thermal_tau": fit.value("log_tau_th"),
-             "thermal_tau_se": fit.standard_error("log_tau_th"), "thermal_order": float(order)}
+             "thermal_tau_se": fit.standard_error("log_tau_th")}
         for prefix in ("d", "d2")[:order]:
             for n in ("b_l", "T_cl", "log_omega_sl", "T_static"):
                 name = f"{prefix}_{n}"
                 p[name], p[name + "_se"] = fit.value(name), fit.standard_error(name)
-        return p
+        return {**p, "thermal_order": float(order)}
