@@ -13,6 +13,10 @@ and with an effect outside the candidates (motor_lag):
        the logs do not say so (no ``angle_zero``: the diagnosis tries both forms);
 ``D``  (only with ``--protocols D``) B with the encoders reset as in C.
 
+Frictional memory is hidden in both forms of its law, a time lag (``frictional_memory``) and a
+LuGre-type state fading over a slip angle (``frictional_memory_slip``); the form the diagnosis
+chose is printed per label.
+
 The strengths per effect (:data:`STRENGTHS`) are half the lowest the tests hide
 (``tests/test_discrepancy.RANGES``), that lowest, and a middle one. Prints the confusion matrix
 (true effect x verdict), the detection rate per strength and protocol, the rate of ``none``
@@ -34,10 +38,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
+from test_discrepancy import FORMS as TEST_FORMS  # noqa: E402
 from test_discrepancy import HELD_ONE_DIRECTION, INFO, RANGES, SMALL  # noqa: E402
 
 from stickslip import discrepancy as D  # noqa: E402
 from stickslip import rig  # noqa: E402
+from stickslip.effects import REGISTRY  # noqa: E402
 from stickslip.logs import Condition  # noqa: E402
 from stickslip.model import NOMINAL  # noqa: E402
 
@@ -46,9 +52,11 @@ from stickslip.model import NOMINAL  # noqa: E402
 #: cause: right is no name and not "unexplained") at drags of 2, 5 and 10 % of T_sl at 5 rad/s.
 STRENGTHS = {**{e: (lo / 2, lo, 0.5 * (lo + hi)) for e, (lo, hi) in RANGES.items()},
              "quadratic_drag": tuple(f * NOMINAL.T_sl / 25.0 for f in (0.02, 0.05, 0.1))}
-#: Datasets of an effect in another form: label -> (effect, further law fields); a ripple
-#: twice per revolution.
-FORMS = {"position_friction_2h": ("position_friction", (("ripple_order", 2.0),))}
+#: Datasets of an effect in another form: label -> (effect, further law fields, form of its
+#: law); a ripple twice per revolution, and a LuGre-type memory (``frictional_memory_slip``,
+#: from the tests' ``FORMS``: a slip angle [rad]).
+FORMS = {"position_friction_2h": ("position_friction", (("ripple_order", 2.0),), ""),
+         **{label: (name, (), form) for label, (name, form) in TEST_FORMS.items()}}
 STRENGTHS["position_friction_2h"] = STRENGTHS["position_friction"]
 #: Friction curves of the datasets without an effect: the virtual set-up's, one without a
 #: Stribeck drop (T_sl = T_cl: no negative damping) and a nearly flat one (a drop of 10 % of
@@ -75,8 +83,9 @@ PROTOCOLS["D"] = (PROTOCOLS["B"][0], dataclasses.replace(PROTOCOLS["B"][1], zero
 def _one(case: tuple[str, float, int, str, str]) -> dict:
     effect, strength, seed, proto, friction = case
     protocol, sensing = PROTOCOLS[proto]
-    name, law = FORMS.get(effect, (effect, ()))
-    spec = rig.ConditionSpec(INFO, FRICTION[friction], rig.Effect(name, strength, law=law))
+    name, law, form = FORMS.get(effect, (effect, (), ""))
+    spec = rig.ConditionSpec(INFO, FRICTION[friction], rig.Effect(name, strength, law=law,
+                                                                  form=form))
     runs = rig.record_condition(spec, sensing, protocol, 1000 + seed)
     cond = Condition(INFO, tuple(r.run for r in runs))
     obs = D.observations(cond, NOMINAL.k_m)
@@ -90,6 +99,7 @@ def _one(case: tuple[str, float, int, str, str]) -> dict:
             "runs": len(runs), "verdict": d.verdict,
             "curve_refined": getattr(d, "curve_refined", False),
             "seconds": time.perf_counter() - t0,
+            "forms": {t.candidate: t.form for t in d.tests if t.significant and t.form},
             "tests": [(t.candidate, t.base, round(t.gain, 4), t.p_value) for t in d.tests]}
 
 
@@ -173,6 +183,15 @@ def main() -> None:
     wrong = sum(1 for r in results for x in r["verdict"]
                 if x in D.CANDIDATES and x != truth(r))
     print(f"wrong names: {wrong}")
+    # The form of a named cause's law (frictional memory: lag or LuGre-type slip).
+    for e in chosen:
+        name, _, form = FORMS.get(e, (e, (), ""))
+        named = [r for r in results if r["effect"] == e and name in r["verdict"]]
+        expected = form or next(iter(getattr(REGISTRY.get(name), "forms", ("",))))
+        if named and expected:
+            got = Counter(r["forms"].get(name, "") for r in named)
+            print(f"form of {e}: {got[expected]}/{len(named)} named as {expected!r} "
+                  f"({dict(got)})")
 
 
 if __name__ == "__main__":

@@ -23,7 +23,9 @@ protocol:
 # section 5.2: lower normal force -> lower static friction, negative damping ending at lower
 # speed, higher viscous friction; colder -> more viscous oil, full-fluid lubrication at lower
 # speed, higher viscous friction; at 7.5 N (< 7.8 N) the negative damping is gone.
-# The same hidden effect acts in every condition (it is a property of the brake).
+# The same hidden effect acts in every condition (it is a property of the brake). An effect
+# whose law has several forms takes `form:` (frictional_memory: `lag`, the default, strength a
+# time [s]; `slip`, a LuGre-type state, strength a slip angle [rad]).
 conditions:
   - id: F20.5N_25-30C
     normal_force_N: 20.5

@@ -253,23 +253,36 @@ def with_memory():
     return bifurcation_diagram(NOMINAL.with_lower_friction(law).replace(name="memory"))
 
 
-def test_fold_E_of_a_law_with_memory_agrees_with_simulation_to_1e_3_V(with_memory, nominal):
+def _E_against_simulation(d, state: str, nominal) -> None:
     """Simulated from the followed stick-slip orbit nearest below, stick-slip persists 1e-3 V
     below E and dies out 1e-3 V above it."""
-    d = with_memory
     E = d.points["E"]["u_c"]
-    assert d.points["friction_states"] == ["v_f"] and "section_v_f" in d.table
+    assert d.points["friction_states"] == [state] and f"section_{state}" in d.table
     assert abs(E - nominal.points["E"]["u_c"]) > 0.05  # the memory moves E
     t = d.table
     below = t[(t.orbit == ORBIT_STICK_SLIP) & t.stable & (t.stick_fraction > 0)
               & (t.u_c < E - 1e-3)]
     row = below.loc[below.u_c.idxmax()]
-    start = section_state(d.params, row.section_omega_u, 0.0, [row.section_v_f])
+    start = section_state(d.params, row.section_omega_u, 0.0, [row[f"section_{state}"]])
     for du, vibrates in ((-1e-3, True), (1e-3, False)):
         res = simulate(d.params, E + du, np.arange(0.0, 300.0, 0.01), initial=start)
         sw = res.switches
         breakaways = sw.t[(sw.disc == "lower") & (sw.from_mode == 0)].to_numpy()
         assert (breakaways.size > 0 and breakaways[-1] > 290.0) == vibrates, du
+
+
+def test_fold_E_of_a_law_with_memory_agrees_with_simulation_to_1e_3_V(with_memory, nominal):
+    _E_against_simulation(with_memory, "v_f", nominal)
+
+
+def test_E_of_a_lugre_type_memory_agrees_with_simulation_to_1e_3_V(nominal):
+    """Its break-aways restart the state from the static level, so its stick-slip family
+    ends where the landing grazes (no slip family carries on from there): that end, above
+    every fold, is E."""
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, memory_slip=0.3)
+    d = bifurcation_diagram(NOMINAL.with_lower_friction(law).replace(name="lugre"))
+    assert d.points["E"]["u_c"] > max(f["u_c"] for f in d.points["folds"])
+    _E_against_simulation(d, "m_s", nominal)
 
 
 def test_the_memory_changes_the_hopf_points_through_the_linearisation(with_memory, nominal):

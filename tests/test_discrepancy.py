@@ -28,6 +28,7 @@ from stickslip import discrepancy as D
 from stickslip import experiment as X
 from stickslip import rig
 from stickslip.discrepancy import condition as DC
+from stickslip.effects import REGISTRY
 from stickslip.logs import Condition, ConditionInfo
 from stickslip.model import NOMINAL
 from stickslip.results import DIAGRAM_COLUMNS
@@ -39,6 +40,7 @@ SESSION_SEED = int(os.environ.get("STICKSLIP_TEST_SEED", "2026"))
 RANGES = {
     "position_friction": (0.05, 0.15),
     "frictional_memory": (0.08, 0.3),
+    "frictional_memory_slip": (0.05, 0.3),  # a LuGre-type memory's slip angle [rad]
     "dwell_stiction": (0.15, 0.4),
     "thermal_drift": (0.015, 0.04),
     "string_damping": (0.002, 0.008),
@@ -46,6 +48,9 @@ RANGES = {
     # a friction curve outside eq. (4)'s form: drag 2-10 % of T_sl at 5 rad/s
     "quadratic_drag": (0.02 * NOMINAL.T_sl / 25, 0.1 * NOMINAL.T_sl / 25),
 }
+
+#: Datasets of an effect in another form of its law: label -> (effect, form).
+FORMS = {"frictional_memory_slip": ("frictional_memory", "slip")}
 
 #: 20 runs: the tests are over runs (held-out runs are the units), so fewer but longer runs
 #: would cost power for the same data.
@@ -94,7 +99,8 @@ def draw(effect: str, other: bool = False
 def condition_with(effect: str, strength: float, seed: int, protocol: str = "A",
                    law: tuple[tuple[str, float], ...] = ()) -> Condition:
     proto, sensing = PROTOCOLS[protocol]
-    spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect(effect, strength, law=law))
+    name, form = FORMS.get(effect, (effect, ""))
+    spec = rig.ConditionSpec(INFO, NOMINAL, rig.Effect(name, strength, law=law, form=form))
     runs = rig.record_condition(spec, sensing, proto, seed)
     return Condition(INFO, tuple(r.run for r in runs))
 
@@ -137,8 +143,22 @@ def test_effect_outside_the_candidates_gets_no_wrong_name(other):
     assert verdict in (["none"], ["unexplained"])
 
 
+@BOTH_PROTOCOLS
+def test_frictional_memory_is_named_in_the_rigs_form(other):
+    """A time lag and a LuGre-type state (a memory that fades over a slip angle, breaking
+    away from the static level) are both frictional memory: the held-out gain picks the rig's
+    form, and its parameter is within 4 standard errors or 10 % of the rig's."""
+    for label, form, key in (("frictional_memory", "lag", "memory_tau"),
+                             ("frictional_memory_slip", "slip", "memory_slip")):
+        verdict, d, where = verdict_of(label, other)
+        strength = draw(label, other)[0]
+        chosen = [t for t in d.tests if t.candidate == "frictional_memory" and t.significant]
+        assert verdict == ["frictional_memory"] and chosen[0].form == form, (where, verdict)
+        p = D.extension_parameters(d.extended)["frictional_memory"]
+        assert abs(p[key] - strength) < max(4 * p[key + "_se"], 0.1 * strength), (where, p)
+
+
 @pytest.mark.parametrize("effect, key, truth", [
-    ("frictional_memory", "memory_tau", lambda s: s),
     ("string_damping", "c_theta", lambda s: s),
     ("dwell_stiction", "dwell_gain", lambda s: s * NOMINAL.T_sl),
 ])
@@ -166,6 +186,17 @@ def test_position_friction_finds_the_ripple_order_and_its_phase_form(other):
         p["ripple_order"], (where, p)
     assert chosen.per_run == (protocol == "B") == bool(p["phase_per_run"]), (where, p)
     assert abs(p["ripple"] - strength) < max(4 * p["ripple_se"], 0.1 * strength), (where, p)
+    # Simulated, each run starts where its logged angle did, and with a phase per run each
+    # (turning) run has its own phase of the largest harmonic.
+    model, obs = D.simulation_model(d.fitter, d.extended, NOMINAL), d.fitter.obs
+    ids = [r.run for r in obs.runs]
+    assert model.start_angle_of_run == {i: obs.theta_l[obs.first[k]] for k, i in enumerate(ids)}
+    offsets = REGISTRY["position_friction"].angle_offsets(d.extended)
+    assert len(offsets) >= (obs.n_runs // 2 if chosen.per_run else 0)
+    for k, offset in offsets.items():
+        law = model.law_of_run(ids[k])
+        assert law.ripple_phase == pytest.approx(p["ripple_order"] * offset)
+        assert law.ripple == p["ripple"]
 
 
 def test_an_index_channel_refers_every_run_to_the_mark():

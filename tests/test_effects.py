@@ -54,7 +54,7 @@ def _torques(params: Parameters, law: ExtendedStribeck) -> np.ndarray:
     omega = np.linspace(-3.0, 3.0, 61)
     out = [np.array([params.c_theta])]
     for theta in (0.0, 1.0, 4.0):
-        for z in ((0.0, 0.0, 0.0), (0.5, 0.1, 2.0)):
+        for z in ((0.0, 0.0, 0.0, 0.0), (0.5, 0.1, 2.0, -0.4)):
             for d in (-1, 1):
                 out.append(np.atleast_1d(law.slip_torque(omega, d, theta, z)))
             out.append(np.array(law.static_limits(theta, z)))
@@ -74,12 +74,15 @@ def test_rig_form_is_the_plain_law_at_zero_strength_only(name):
         return
     assert effect.motor_lag(0.1) == 0.0
     # (a dwell acts through the friction state's dynamics, not the torque at a given state)
-    on = rig.Effect(name, 0.1, phase=0.3).apply(NOMINAL)
-    assert on != (NOMINAL, ExtendedStribeck.from_law(NOMINAL.lower_friction)), name
-    changed = {f for f in LAW_FIELDS if getattr(on[1], f) != getattr(
-        ExtendedStribeck.from_law(NOMINAL.lower_friction), f)}
-    changed |= {f for f in PARAMETER_FIELDS if getattr(on[0], f) != getattr(NOMINAL, f)}
-    assert changed <= set(effect.law_fields) | set(effect.parameter_fields), (name, changed)
+    for form in effect.forms:
+        on = rig.Effect(name, 0.1, phase=0.3, form=form).apply(NOMINAL)
+        assert on != (NOMINAL, ExtendedStribeck.from_law(NOMINAL.lower_friction)), name
+        changed = {f for f in LAW_FIELDS if getattr(on[1], f) != getattr(
+            ExtendedStribeck.from_law(NOMINAL.lower_friction), f)}
+        changed |= {f for f in PARAMETER_FIELDS if getattr(on[0], f) != getattr(NOMINAL, f)}
+        assert changed <= set(effect.law_fields) | set(effect.parameter_fields), (name, changed)
+    with pytest.raises(ValueError, match="has no form"):
+        rig.Effect(name, 0.1, form="no such form")
 
 
 def test_rig_effects_come_from_the_registry():
@@ -94,8 +97,9 @@ def test_candidates_are_the_registry_in_order():
     assert [n for n in REGISTRY if REGISTRY[n].candidate] == list(D.CANDIDATES)
     assert set(D.ACTS_IN) == {*D.CANDIDATES, D.candidates.CURVE, "generic"}
     assert set(D.EXTENSION_UNITS) == set(D.CANDIDATES) <= set(D.DESCRIPTIONS)
-    nonlinear = [e.nonlinear.name for e in candidates() if e.nonlinear]
+    nonlinear = [p.name for e in candidates() for f in e.forms if (p := e.nonlinear_of(f))]
     assert len(set(nonlinear)) == len(nonlinear)
+    assert set(nonlinear) <= set(D.candidates.NONLINEAR_BOUNDS)
     assert set(D.candidates.CONSTRAINT_ORDER) <= set(D.CANDIDATES)
 
 
@@ -103,6 +107,7 @@ class _Fit:
     """A stand-in fit: every coefficient 0.5, every standard error 0.1."""
 
     names: tuple[str, ...] = ()
+    model = D.Model()
 
     def value(self, name: str) -> float:
         return 0.5
@@ -127,10 +132,10 @@ def test_candidate_declaration_is_complete(effect):
     assert set(effect.parameter_fields_of({"c_theta": 0.5})) <= set(effect.parameter_fields)
     if effect.drift_fields:
         assert set(effect.drift_fields) | {effect.drift_tau} <= set(units)
-    if effect.nonlinear:
-        lo, hi = effect.nonlinear.bounds
-        assert 0 < lo < min(effect.nonlinear.starts) <= max(effect.nonlinear.starts) < hi
-        assert math.isfinite(effect.nonlinear.default())
+    for par in filter(None, map(effect.nonlinear_of, effect.forms)):
+        lo, hi = par.bounds
+        assert 0 < lo < min(par.starts) <= max(par.starts) < hi
+        assert math.isfinite(par.default())
 
 
 def test_constraints_follow_the_declared_order():

@@ -830,8 +830,10 @@ def test_a_result_is_not_a_failure(doc):
 def fault_run(tmp_path_factory):
     """One small workflow run (tests/conftest.py's helpers) on a short virtual-set-up condition
     ``good``, beside ``noise`` (its runs with angles of +-3 counts of noise: passes the loader,
-    cannot be identified) and an invalid folder named ``model`` (the name of a results
-    folder); cheap settings (no output-error stage, no simulations)."""
+    cannot be identified), an invalid folder named ``model`` (the name of a results
+    folder) and ``broken``, a copy of ``good`` whose manifest lists a log that is not there
+    (with a stale result from an earlier run); cheap settings (no output-error stage, no
+    simulations)."""
     from conftest import e2e_config, make_workdir, snakemake
 
     from stickslip import rig
@@ -858,6 +860,14 @@ def fault_run(tmp_path_factory):
                     float_format="%.6f")
     (raw / "model").mkdir()
     (raw / "model" / "condition.yaml").write_text("id: model\n")
+    shutil.copytree(raw / "good", raw / "broken")
+    (raw / "broken" / "condition.yaml").write_text(
+        (raw / "good" / "condition.yaml").read_text().replace("id: good", "id: broken"))
+    missing = next(raw.glob("broken/ss_*"))
+    missing.unlink()
+    stale = workdir / "results" / "conditions" / "broken" / "params.json"
+    stale.parent.mkdir(parents=True)
+    stale.write_text("{}")
     load_condition(raw / "noise", SETTINGS)  # the loader accepts it
     first = snakemake("--cores", "2", cwd=workdir, timeout=900)
     summary = workdir / "results" / "summary.csv"
@@ -870,8 +880,20 @@ def fault_run(tmp_path_factory):
     before = report.read_text() if report.exists() else ""
     second = snakemake("--cores", "2", "--config", f"raw={empty}", cwd=workdir, timeout=900)
     return SimpleNamespace(workdir=workdir, first=first, second=second, first_report=before,
-                           first_summary=first_summary,
+                           first_summary=first_summary, missing=missing.name, good_runs=runs,
                            report=report.read_text() if report.exists() else "")
+
+
+def test_an_invalid_condition_is_reported_and_its_stale_results_deleted(fault_run) -> None:
+    w = fault_run.workdir
+    assert fault_run.first.returncode == 0, fault_run.first.stdout
+    record = json.loads((w / "results/conditions/broken/ingest.json").read_text())
+    assert not record["valid"]
+    assert any(fault_run.missing in p and "does not exist" in p for p in record["problems"])
+    assert not (w / "results/conditions/broken/params.json").exists()
+    assert "REJECTED" in fault_run.first_report and fault_run.missing in fault_run.first_report
+    good = json.loads((w / "results/conditions/good/ingest.json").read_text())
+    assert good["valid"] and len(good["runs"]) == len(fault_run.good_runs)
 
 
 def test_a_condition_that_cannot_be_identified_beside_a_good_one(fault_run) -> None:

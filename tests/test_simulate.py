@@ -11,7 +11,13 @@ from numpy.testing import assert_allclose
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from stickslip.model import NOMINAL, AsymmetricCoulombViscous, ExtendedStribeck, StribeckViscous
+from stickslip.model import (
+    NOMINAL,
+    AsymmetricCoulombViscous,
+    ExtendedStribeck,
+    StribeckViscous,
+    stribeck_decay,
+)
 from stickslip.simulate import (
     KernelModel,
     PoincareSection,
@@ -244,12 +250,13 @@ def test_extended_law_with_effects_off_is_the_paper_law():
     extended = simulate(NOMINAL, 1.0, t, lower=law)
     assert_allclose(_lower_breakaways(extended), _lower_breakaways(plain), rtol=1e-9)
     assert_allclose(extended.omega_l, plain.omega_l, atol=1e-7)
-    assert extended.z.shape == (t.size, 3) and (extended.z[:, :2] == 0.0).all()
+    assert extended.z.shape == (t.size, 4) and (extended.z[:, [0, 1, 3]] == 0.0).all()
 
 
 @pytest.mark.parametrize("effect", [
     {"ripple": 0.15, "ripple_phase": 0.3},
     {"memory_tau": 0.2},
+    {"memory_slip": 0.2},
     {"dwell_gain": 0.05, "dwell_tau": 2.0},
     {"thermal_beta": 0.05, "thermal_C": 20.0, "thermal_h": 0.02},
 ])
@@ -263,6 +270,30 @@ def test_each_effect_changes_the_cycle_and_keeps_the_energy_balance(effect):
     got = _lower_breakaways(res)
     n = min(plain.size, got.size)
     assert n > 5 and np.abs(got[:n] - plain[:n]).max() > 1e-3
+
+
+def test_a_lugre_type_memory_breaks_away_at_the_static_level_and_forgets_over_a_slip():
+    """``m_s`` is 0 at every break-away (the bristles saturated at the static level), frozen
+    while stuck (it lands far below 0: the memory of the fast slip), and in steady slip it is
+    the Stribeck factor's ``S(omega) - 1``."""
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, memory_slip=0.2)
+    t = np.linspace(0.0, 40.0, 40001)
+    res = simulate(NOMINAL, 1.0, t, lower=law)
+    m_s, stuck = res.z[:, 3], res.omega_l == 0.0
+    breakaways = _lower_breakaways(res)
+    assert breakaways.size > 3
+    for t_b in breakaways[1:]:
+        k = np.searchsorted(res.t, t_b)  # the first sample after it
+        assert abs(m_s[k]) < 1e-3 and stuck[k - 1] and m_s[k - 1] < -0.2
+        j = k - 1
+        while stuck[j - 1]:
+            j -= 1
+        assert np.ptp(m_s[j:k]) == 0.0  # frozen over the stick
+    steady = simulate(NOMINAL, 6.0, np.linspace(0.0, 300.0, 3001), lower=law)
+    w = steady.omega_l[-1]
+    assert np.ptp(steady.omega_l[-50:]) < 1e-6
+    assert m_s.min() > -1.0 - 1e-4 and steady.z[-1, 3] == pytest.approx(
+        float(stribeck_decay(w, law.omega_sl, law.delta_sl)) - 1.0, abs=1e-6)
 
 
 def test_dwell_stiction_raises_the_break_away_torque():
@@ -412,7 +443,8 @@ def _laws_on_a_grid():
                {"memory_tau": 0.2}, {"dwell_gain": 0.05, "dwell_tau": 2.0},
                {"thermal_beta": 0.05, "thermal_C": 20.0, "thermal_h": 0.02},
                {"ripple": 0.1, "ripple_phase": 1.0, "memory_tau": 0.1, "dwell_gain": 0.03,
-                "thermal_beta": 0.03, "thermal_C": 15.0}]
+                "thermal_beta": 0.03, "thermal_C": 15.0},
+               {"memory_slip": 0.05, "dwell_gain": 0.03, "thermal_beta": 0.03}]
     laws += [ExtendedStribeck.from_law(law, **effect) for law in laws[:3] for effect in effects]
     return laws
 
@@ -422,7 +454,7 @@ def test_compiled_friction_equals_the_models_laws():
     # The kernel's Stribeck term, exp(delta log x), is not numpy's x**delta to the last bit:
     # they agree to a few ulps of the torque.
     omegas = np.concatenate([-np.geomspace(1e-6, 30.0, 40), [0.0], np.geomspace(1e-6, 30.0, 40)])
-    states = [(0.0, 0.0, 0.0), (0.7, 0.02, 3.0), (-1.5, 0.05, -2.0)]
+    states = [(0.0, 0.0, 0.0, 0.0), (0.7, 0.02, 3.0, -0.3), (-1.5, 0.05, -2.0, -0.8)]
     laws = [NOMINAL.upper_friction, AsymmetricCoulombViscous(0.3, 0.05, 1.0, 0.2)]
     for law in laws + _laws_on_a_grid():
         fp = np.atleast_2d(law.kernel_params())

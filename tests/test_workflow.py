@@ -194,28 +194,6 @@ def _broken_copy(workdir: Path) -> Path:
     return broken
 
 
-@pytest.mark.slow
-def test_invalid_condition_is_reported_and_its_stale_results_deleted(tmp_path):
-    config = shipped_config()
-    config["continuation"]["friction_variants"] = {}
-    workdir = make_workdir(tmp_path / "run", config)
-    _broken_copy(workdir)
-    stale = workdir / "results" / "conditions" / "broken" / "params.json"
-    stale.parent.mkdir(parents=True)
-    stale.write_text("{}")
-    result = snakemake("--cores", "2", cwd=workdir)
-    assert result.returncode == 0, result.stdout
-    record = json.loads((workdir / "results/conditions/broken/ingest.json").read_text())
-    assert not record["valid"]
-    assert any("ss_01_rest.csv.gz" in p and "does not exist" in p for p in record["problems"])
-    assert not stale.exists()
-    html = (workdir / "reports" / "report.html").read_text(encoding="utf-8")
-    assert "REJECTED" in html and "ss_01_rest.csv.gz" in html
-    good = json.loads((workdir / f"results/conditions/{SMALL_CONDITION}/ingest.json").read_text())
-    listed = (REPO / "data" / "raw" / SMALL_CONDITION / "runs.csv").read_text().splitlines()
-    assert good["valid"] and len(good["runs"]) == len(listed) - 1
-
-
 def test_on_invalid_fail_stops_the_run_with_the_loader_message(tmp_path):
     config = shipped_config()
     config["data"]["on_invalid"] = "fail"

@@ -175,11 +175,22 @@ class ExtendedStribeck:
     """Eq. (4) plus physical effects the paper's model lacks (used by the virtual set-up).
 
     Every effect is off at its default strength, where the law equals :class:`StribeckViscous`.
-    Internal states ``z = [v_f, z_d, dTheta]``::
+    Internal states ``z = [v_f, z_d, dTheta, m_s]``::
 
         ripple (position_friction):   g = 1 + ripple cos(ripple_order theta_l + ripple_phase)
         memory (frictional_memory):   memory_tau dv_f/dt = omega - v_f;  the Stribeck part sees
                                       v = v_f (a friction lag), or v = omega if memory_tau = 0
+        memory, LuGre-type (its       the Stribeck factor S = exp(-|v/omega_sl'|^delta_sl) is
+        "slip" form):                 the state 1 + m_s, which relaxes to its steady value over
+                                      a slip angle: dm_s/dt = (T_sl / memory_slip) |omega| / G
+                                      (S(omega) - 1 - m_s) while slipping, G the steady level
+                                      T_cl + (T_sl + z_d - T_cl) S(omega); m_s = 0 at every
+                                      break-away (the bristles are saturated at the static
+                                      level) and frozen while stuck. This is LuGre's bristle
+                                      state (dz/dt = omega - sigma_0 |omega| z / G, friction
+                                      sigma_0 z) with sigma_0 = T_sl / memory_slip, micro-damping
+                                      sigma_1 = 0 and the presliding left set-valued (eq. 2);
+                                      with memory_slip > 0 the lag v_f is not used
         dwell (dwell_stiction):       dz_d/dt = (dwell_gain - z_d)/dwell_tau while sticking,
                                       -z_d/dwell_reset_tau while slipping; static level T_sl + z_d
         thermal (thermal_drift):      C dTheta/dt = T_f omega - h dTheta (friction power heats the
@@ -197,8 +208,8 @@ class ExtendedStribeck:
     and the static interval is ``g (T_cl + (T_sl + z_d - T_cl) exp(-|v_f/omega_sl'|^delta_sl))``
     on either side, which equals the slip torque at ``omega = 0``. Units: torques [N m],
     ``omega_sl`` [rad/s], ``b_l`` [N m s/rad], ``ripple`` [-], ``ripple_phase`` [rad],
-    ``ripple_order`` [1/rev], times [s], ``thermal_beta`` [1/K], ``thermal_C`` [J/K],
-    ``thermal_h`` [W/K], ``b_q`` [N m s^2/rad^2].
+    ``ripple_order`` [1/rev], times [s], ``memory_slip`` [rad], ``thermal_beta`` [1/K],
+    ``thermal_C`` [J/K], ``thermal_h`` [W/K], ``b_q`` [N m s^2/rad^2].
     """
 
     T_sl: float
@@ -210,6 +221,7 @@ class ExtendedStribeck:
     ripple_phase: float = 0.0
     ripple_order: float = 1.0
     memory_tau: float = 0.0
+    memory_slip: float = 0.0
     dwell_gain: float = 0.0
     dwell_tau: float = 1.0
     dwell_reset_tau: float = 0.02
@@ -217,14 +229,15 @@ class ExtendedStribeck:
     thermal_C: float = 1.0
     thermal_h: float = 0.0
     b_q: float = 0.0
-    n_states: ClassVar[int] = 3
-    state_names: ClassVar[tuple[str, ...]] = ("v_f", "z_d", "dTheta")
+    n_states: ClassVar[int] = 4
+    state_names: ClassVar[tuple[str, ...]] = ("v_f", "z_d", "dTheta", "m_s")
     kernel_kind: ClassVar[int] = KIND_EXTENDED_STRIBECK
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.ripple < 1.0:
             raise ValueError(f"ripple must be in [0, 1), got {self.ripple}")
-        for key in ("memory_tau", "dwell_gain", "thermal_beta", "thermal_h", "b_q"):
+        for key in ("memory_tau", "memory_slip", "dwell_gain", "thermal_beta", "thermal_h",
+                    "b_q"):
             if getattr(self, key) < 0.0:
                 raise ValueError(f"{key} must be >= 0, got {getattr(self, key)}")
         for key in ("dwell_tau", "dwell_reset_tau", "thermal_C", "omega_sl", "delta_sl"):
@@ -236,10 +249,10 @@ class ExtendedStribeck:
         return cls(law.T_sl, law.T_cl, law.omega_sl, law.delta_sl, law.b_l, **effects)
 
     def _parts(self, theta: float, z: ArrayLike | None):
-        v_f, z_d, d_theta = (0.0, 0.0, 0.0) if z is None else (float(x) for x in z)
+        v_f, z_d, d_theta, m_s = (0.0,) * 4 if z is None else (float(x) for x in z)
         g = 1.0 + self.ripple * np.cos(self.ripple_order * theta + self.ripple_phase)
         visc = np.exp(-self.thermal_beta * d_theta)
-        return v_f, z_d, g, self.b_l * visc, self.omega_sl / visc
+        return v_f, z_d, m_s, g, self.b_l * visc, self.omega_sl / visc
 
     def T_c(self, omega: ArrayLike) -> FloatArray:
         """The velocity dependency with all states at rest (no ripple phase, no memory)."""
@@ -254,16 +267,18 @@ class ExtendedStribeck:
 
     def slip_torque(self, omega: ArrayLike, direction: int, theta: float = 0.0,
                     z: ArrayLike | None = None) -> FloatArray:
-        v_f, z_d, g, b, w_s = self._parts(theta, z)
+        v_f, z_d, m_s, g, b, w_s = self._parts(theta, z)
         w = np.asarray(omega, dtype=float)
         v = v_f if self.memory_tau > 0.0 else w
-        decay = stribeck_decay(v, w_s, self.delta_sl)
+        decay = 1.0 + m_s if self.memory_slip > 0.0 else stribeck_decay(v, w_s, self.delta_sl)
         return (g * direction * (self.T_cl + (self.T_sl + z_d - self.T_cl) * decay) + b * w
                 + self.b_q * w * np.abs(w))
 
     def static_limits(self, theta: float = 0.0, z: ArrayLike | None = None) -> tuple[float, float]:
-        v_f, z_d, g, _, w_s = self._parts(theta, z)
-        decay = stribeck_decay(v_f, w_s, self.delta_sl) if self.memory_tau > 0.0 else 1.0
+        v_f, z_d, _, g, _, w_s = self._parts(theta, z)
+        # (a LuGre-type state breaks away at the static level: m_s = 0 then)
+        lagged = self.memory_tau > 0.0 and not self.memory_slip > 0.0
+        decay = stribeck_decay(v_f, w_s, self.delta_sl) if lagged else 1.0
         level = g * (self.T_cl + (self.T_sl + z_d - self.T_cl) * decay)
         return (-float(level), float(level))
 
@@ -275,24 +290,50 @@ class ExtendedStribeck:
                     ) -> FloatArray:
         """``dz/dt`` in ``mode`` (0 stuck, +-1 slipping) at ``omega`` [rad/s] (the kernel's
         ``state_derivative``, :mod:`stickslip.simulate.friction`, is tested equal)."""
-        v_f, z_d, d_theta = (float(x) for x in z)
+        v_f, z_d, d_theta, m_s = (float(x) for x in z)
         rate_v_f = (omega - v_f) / self.memory_tau if self.memory_tau > 0.0 else 0.0
+        rate_m_s = 0.0
         if mode == 0:
             rate_z_d, power = (self.dwell_gain - z_d) / self.dwell_tau, 0.0
         else:
             rate_z_d = -z_d / self.dwell_reset_tau
             power = float(self.slip_torque(omega, mode, theta, z)) * omega
+            if self.memory_slip > 0.0:
+                _, _, _, _, _, w_s = self._parts(theta, z)
+                decay = float(stribeck_decay(omega, w_s, self.delta_sl))
+                steady = self.T_cl + (self.T_sl + z_d - self.T_cl) * decay
+                rate_m_s = (self.T_sl / self.memory_slip * abs(omega) / steady
+                            * (decay - 1.0 - m_s))
         return np.array([rate_v_f, rate_z_d,
-                         (power - self.thermal_h * d_theta) / self.thermal_C])
+                         (power - self.thermal_h * d_theta) / self.thermal_C, rate_m_s])
+
+    def after_pause(self, z: ArrayLike | None = None, pause: float = np.inf
+                    ) -> tuple[float, ...]:
+        """``z`` after ``pause`` [s] at rest from ``z`` (None: a long rest): the oil cools,
+        the lag and a LuGre-type state settle, the dwell grows towards its limit."""
+        d_theta = 0.0 if z is None else float(np.asarray(z, float)[2])
+        cooling = np.exp(-self.thermal_h / self.thermal_C * pause) if self.thermal_h > 0 else 1.0
+        dwell = self.dwell_gain * (1.0 - np.exp(-pause / self.dwell_tau))
+        return (0.0, float(dwell), float(d_theta * cooling), 0.0)
+
+    def at_breakaway(self, z: ArrayLike) -> tuple[float, ...]:
+        """``z`` as a break-away leaves it: a LuGre-type memory from the static level (the
+        kernel's ``breakaway_reset``, :mod:`stickslip.simulate.friction`)."""
+        out = [float(x) for x in np.asarray(z, float)]
+        if self.memory_slip > 0.0:
+            out[3] = 0.0
+        return tuple(out)
 
     def steady_states(self, omega: float) -> FloatArray:
         """``z`` in steady forward slip at ``omega > 0`` without thermal feedback:
-        ``v_f = omega``, ``z_d = 0``, ``dTheta = 0``."""
-        return np.array([float(omega), 0.0, 0.0])
+        ``v_f = omega``, ``z_d = 0``, ``dTheta = 0``, ``m_s = S(omega) - 1``."""
+        m_s = float(stribeck_decay(omega, self.omega_sl, self.delta_sl)) - 1.0
+        return np.array([float(omega), 0.0, 0.0, m_s if self.memory_slip > 0.0 else 0.0])
 
     def periodic_states(self) -> tuple[int, ...]:
         """Indices into ``z`` of the states that act on the motion (``v_f`` with memory,
-        ``z_d`` with dwell-time stiction): the unknowns a periodic orbit adds to its section
+        ``z_d`` with dwell-time stiction, ``m_s`` with a LuGre-type memory): the unknowns a
+        periodic orbit adds to its section
         (:mod:`stickslip.continuation.maps`). Without them the law is eq. (4) on every
         equilibrium (``T_c``), which the thresholds use.
 
@@ -307,8 +348,8 @@ class ExtendedStribeck:
         if self.thermal_beta > 0.0:
             raise ValueError("thermal feedback: the equilibria's friction depends on the "
                              "oil's heating")
-        return tuple(i for i, on in enumerate((self.memory_tau > 0.0, self.dwell_gain > 0.0))
-                     if on)
+        return tuple(i for i, on in enumerate((self.memory_tau > 0.0, self.dwell_gain > 0.0,
+                                                False, self.memory_slip > 0.0)) if on)
 
 
 def friction_torque(law: FrictionLaw, omega: ArrayLike) -> FloatArray:

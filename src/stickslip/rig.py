@@ -28,7 +28,9 @@ It is the model of :mod:`stickslip.simulate` plus what a real laboratory adds:
     ``position_friction``  normal-force ripple / brake-disc run-out: the lower-disc friction is
                            multiplied by ``1 + strength cos(theta_l + phase)`` [-]
     ``frictional_memory``  friction lag: the Stribeck part sees the velocity filtered with time
-                           constant ``strength`` [s] (``tau dv_f/dt = omega_l - v_f``)
+                           constant ``strength`` [s] (``tau dv_f/dt = omega_l - v_f``); with
+                           ``form: slip`` a LuGre-type state instead, its Stribeck factor
+                           relaxing over a slip angle ``strength`` [rad] (``memory_slip``)
     ``dwell_stiction``     static friction grows while sticking towards ``T_sl (1 + strength)``
                            with time constant 2 s and decays within 0.02 s of slipping [-]
     ``thermal_drift``      the oil warms with the lower-disc friction power
@@ -160,10 +162,18 @@ class Effect:
     #: Further fields of the effect's law, beyond what ``strength`` sets (e.g.
     #: ``(("ripple_order", 2.0),)``: a ripple twice per revolution).
     law: tuple[tuple[str, float], ...] = ()
+    #: The form of the effect's law where it has several (``Effect.forms``: a friction
+    #: memory's ``lag`` or LuGre-type ``slip``, of which ``strength`` is the time or the
+    #: angle); empty: its first.
+    form: str = ""
 
     def __post_init__(self) -> None:
         if self.name not in EFFECTS:
             raise ValueError(f"unknown effect {self.name!r}; known: {sorted(EFFECTS)}")
+        forms = REGISTRY[self.name].forms if self.name in REGISTRY else ("",)
+        if self.form and self.form not in forms:
+            raise ValueError(f"effect {self.name!r} has no form {self.form!r}; its forms: "
+                             f"{[f for f in forms if f]}")
         if self.strength < 0.0:
             raise ValueError(f"effect strength must be >= 0, got {self.strength}")
         own = REGISTRY[self.name].law_fields if self.name in REGISTRY else ()
@@ -172,12 +182,21 @@ class Effect:
             raise ValueError(f"effect {self.name!r} has no law fields {unknown}; its fields: "
                              f"{list(own)}")
 
+    @property
+    def strength_meaning(self) -> tuple[str, str]:
+        """What ``strength`` means in this effect's form, and its unit."""
+        if self.name in REGISTRY:
+            return REGISTRY[self.name].strength_of(**({"form": self.form} if self.form else {}))
+        return EFFECTS[self.name]
+
     def apply(self, params: Parameters) -> tuple[Parameters, ExtendedStribeck]:
         """The true parameter set and lower-disc law with this effect built in."""
         base = params.lower_friction
         kw: dict[str, float] = {}
         if self.name in REGISTRY:
-            kw, fields = REGISTRY[self.name].rig_form(self.strength, self.phase, base.T_sl)
+            kw, fields = REGISTRY[self.name].rig_form(
+                self.strength, self.phase, base.T_sl, **({"form": self.form} if self.form
+                                                         else {}))
             kw = {**kw, **dict(self.law)}
             if fields:
                 params = params.replace(**fields)
@@ -279,7 +298,7 @@ def record_condition(spec: ConditionSpec, sensing: Sensing, protocol: Protocol, 
             channels={INDEX_CHANNEL: _index_pulses(res.theta_l)} if sensing.index_channel
             else {},
         )
-        z_l = _between_runs(lower, res.final_state.z_l, protocol.pause_s)
+        z_l = lower.after_pause(res.final_state.z_l, protocol.pause_s)
         out.append(RecordedRun(run, applied, tuple(res.final_state.z_l)))
         clock += timedelta(seconds=item["duration"] + protocol.pause_s)
     return out
@@ -299,16 +318,6 @@ def _first_order_lag(u: FloatArray, dt: float, tau: float) -> FloatArray:
         return u
     e = math.exp(-dt / tau)
     return lfilter([0.0, 1.0 - e], [1.0, -e], u)
-
-
-def _between_runs(law: ExtendedStribeck, z: Sequence[float], pause: float) -> tuple[float, ...]:
-    """Friction states after a pause at rest: the oil cools, memory and dwell settle."""
-    if not z:
-        return ()
-    v_f, _, d_theta = z
-    cooling = np.exp(-law.thermal_h / law.thermal_C * pause)
-    dwell = law.dwell_gain * (1.0 - np.exp(-pause / law.dwell_tau))
-    return (0.0, float(dwell), float(d_theta * cooling))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -362,8 +371,9 @@ def truth_record(spec: ConditionSpec, seed: int, sensing: Sensing, protocol: Pro
                                **{f.name: getattr(lower, f.name)
                                   for f in dataclasses.fields(lower)}},
         "effect": {"name": spec.effect.name, "strength": spec.effect.strength,
-                   "unit": EFFECTS[spec.effect.name][1],
-                   "meaning": EFFECTS[spec.effect.name][0], "phase": spec.effect.phase},
+                   "unit": spec.effect.strength_meaning[1],
+                   "meaning": spec.effect.strength_meaning[0], "phase": spec.effect.phase,
+                   **({"form": spec.effect.form} if spec.effect.form else {})},
         "sensing": dataclasses.asdict(sensing),
         "protocol": dataclasses.asdict(protocol),
         "final_friction_state": {r.run.run: list(r.final_friction_state) for r in runs},

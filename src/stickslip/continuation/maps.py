@@ -19,13 +19,16 @@ orbit with ``m = 0``: the two families share the point ``(w, 0)``.
 Friction states
 ---------------
 A lower law with internal states that act (``periodic_states()``: a memory's lagged velocity
-``v_f``, a dwell-time stiction's rise ``z_d``) adds them to the section's coordinates: the
-break-away set becomes a surface ``T_req,l = T_cl(0+; z)``, on which ``alpha`` follows from
-``(w, z)``, and ``Sigma`` is coordinatised by ``(w, m, z)``. During a stick the states keep
-evolving (a memory decays, a dwell rises), so the stick phase no longer collapses them: the
-break-away map keeps its dimension ``1 + len(z)`` and its multipliers are the eigenvalues of
-its Jacobian in ``(w, z)``. A law whose orbits cannot be periodic in the state (friction
-depending on the angle) is refused with ``NotImplementedError``.
+``v_f`` or LuGre-type state ``m_s``, a dwell-time stiction's rise ``z_d``) adds them to the
+section's coordinates: the break-away set becomes a surface ``T_req,l = T_cl(0+; z)``, on which
+``alpha`` follows from ``(w, z)``, and ``Sigma`` is coordinatised by ``(w, m, z)``. During a
+stick the states keep evolving (a memory decays, a dwell rises), so the stick phase no longer
+collapses them: the break-away map keeps its dimension ``1 + len(z)`` and its multipliers are
+the eigenvalues of its Jacobian in ``(w, z)``. A state that a break-away resets (a LuGre-type
+memory starts from the static level) is such an unknown too, with the trivial multiplier 0;
+its stick-slip family ends where the landing grazes, as no slip family (without the reset)
+carries on from there. A law whose orbits cannot be periodic in the state (friction depending
+on the angle) is refused with ``NotImplementedError``.
 
 Maps
 ----
@@ -134,11 +137,17 @@ class ReturnMaps:
         """The acting states of ``state``."""
         return tuple(state.z_l[i] for i in self.states)
 
-    def start(self, w: float, m: float, z: npt.ArrayLike = ()) -> State:
-        """The point ``(w, m, z)`` of Sigma, lower disc slipping forwards."""
+    def start(self, w: float, m: float, z: npt.ArrayLike = (), breakaway: bool = False
+              ) -> State:
+        """The point ``(w, m, z)`` of Sigma, lower disc slipping forwards; ``breakaway``: just
+        broken away (``m = 0``), the states as a break-away leaves them (a LuGre-type memory
+        at the static level, whatever ``z`` says: its unknown then has the trivial
+        multiplier 0)."""
         p = self.params
         k, c = p.k_theta, p.c_theta
         z_l = self.friction_states(z)
+        if breakaway and z_l:
+            z_l = self.law.at_breakaway(z_l)
         if m == 0.0:
             # The break-away set: T_req,l = T_cl(0+) of the states (a memory's lagged
             # velocity, the dwell's rise) at the break-away.
@@ -160,7 +169,7 @@ class ReturnMaps:
         may wiggle)."""
         self.evaluations += 1
         s = self.settings
-        state, t0, skip = self.start(w, m, z), 0.0, t_skip
+        state, t0, skip = self.start(w, m, z, breakaway=not virtual and m == 0.0), 0.0, t_skip
         stick, lo, hi, lo_u, hi_u = 0.0, math.inf, -math.inf, math.inf, -math.inf
         while True:
             r = flow(self.params, u, state, t0=t0, t_end=s.t_return_max,
@@ -202,7 +211,8 @@ def section_state(params: Parameters, omega_u: float, omega_l: float,
     ``continuation.csv``), lower disc slipping forwards: from it one period of the orbit is a
     flow to the next forward break-away (stick-slip orbits) or the next minimum of
     ``omega_l``."""
-    return ReturnMaps(params, ContinuationSettings()).start(float(omega_u), float(omega_l), z)
+    return ReturnMaps(params, ContinuationSettings()).start(float(omega_u), float(omega_l), z,
+                                                           breakaway=omega_l == 0.0)
 
 
 # ---------------------------------------------------------------------------------------------

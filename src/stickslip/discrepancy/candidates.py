@@ -54,12 +54,11 @@ SHAPE_GRID = {"log_omega_sl": (0.1, 0.3, 1.0, 3.0), "log_delta_sl": (1.0, 2.0, 4
 SHAPE_BOUNDS = {"log_omega_sl": (0.01, 100.0), "log_delta_sl": (0.4, 8.0)}
 #: Every nonlinear parameter (a logarithm): the values a fit starts from (None: the shape,
 #: started as :class:`~stickslip.discrepancy.Fitter` says) and its range.
+_EFFECT_NONLINEAR = [p for e in candidates() for f in e.forms if (p := e.nonlinear_of(f))]
 NONLINEAR_STARTS: dict[str, tuple[float, ...] | None] = {
-    **dict.fromkeys(SHAPE_BOUNDS), **{e.nonlinear.name: e.nonlinear.starts
-                                      for e in candidates() if e.nonlinear}}
+    **dict.fromkeys(SHAPE_BOUNDS), **{p.name: p.starts for p in _EFFECT_NONLINEAR}}
 NONLINEAR_BOUNDS: dict[str, tuple[float, float]] = {
-    **SHAPE_BOUNDS, **{e.nonlinear.name: e.nonlinear.bounds for e in candidates()
-                       if e.nonlinear}}
+    **SHAPE_BOUNDS, **{p.name: p.bounds for p in _EFFECT_NONLINEAR}}
 #: The order in which the candidates' constraints follow the nominal ones (the rows' order
 #: changes the path of the constrained solve, so it is kept as first written); a candidate not
 #: listed follows in :data:`CANDIDATES` order.
@@ -78,40 +77,52 @@ class Model:
     ``"generic"``), each at an order of its form (``orders``: name -> order, for an effect
     with several :attr:`~stickslip.effects.Effect.orders`; 1 when not given); ``per_run``: the
     extensions fitted in their per-run form
-    (:meth:`~stickslip.effects.Effect.per_run_forms`)."""
+    (:meth:`~stickslip.effects.Effect.per_run_forms`); ``forms``: name -> the form of its law,
+    for an effect with several :attr:`~stickslip.effects.Effect.forms` (its first when not
+    given)."""
 
     extensions: tuple[str, ...] = ()
     orders: tuple[tuple[str, int], ...] = ()
     per_run: tuple[str, ...] = ()
+    forms: tuple[tuple[str, str], ...] = ()
 
     @property
     def nonlinear(self) -> list[str]:
-        return ["log_omega_sl", "log_delta_sl"] + [e.nonlinear.name for e in effects_of(self)
-                                                   if e.nonlinear]
+        return ["log_omega_sl", "log_delta_sl"] + [
+            p.name for e in effects_of(self) if (p := e.nonlinear_of(self.form_of(e.name)))]
 
     @property
     def name(self) -> str:
         def one(e: str) -> str:
-            form = [str(self.order_of(e))] * (self.order_of(e) != 1) + ["per run"] * (
-                e in self.per_run)
+            form = ([str(self.order_of(e))] * (self.order_of(e) != 1)
+                    + [self.form_of(e)] * bool(dict(self.forms).get(e))
+                    + ["per run"] * (e in self.per_run))
             return f"{e}[{', '.join(form)}]" if form else e
         return "+".join(map(one, self.extensions)) or "nominal"
 
     def order_of(self, ext: str) -> int:
         return dict(self.orders).get(ext, 1)
 
-    def with_(self, ext: str, order: int = 1, per_run: bool = False) -> Model:
+    def form_of(self, ext: str) -> str:
+        """The form of ``ext``'s law in this model (its effect's first form if not given)."""
+        effect = REGISTRY.get(ext)
+        return dict(self.forms).get(ext, effect.forms[0] if effect else "")
+
+    def with_(self, ext: str, order: int = 1, per_run: bool = False, form: str = "") -> Model:
         orders = {**dict(self.orders), ext: order} if order != 1 else dict(self.orders)
         rest = self.without(ext)
+        forms = {**dict(rest.forms), **({ext: form} if form else {})}
         return Model(tuple(sorted(set(self.extensions) | {ext},
                                   key=lambda e: ((CURVE,) + CANDIDATES + ("generic",)).index(e))),
                      tuple(sorted(orders.items())),
-                     tuple(sorted(set(rest.per_run) | ({ext} if per_run else set()))))
+                     tuple(sorted(set(rest.per_run) | ({ext} if per_run else set()))),
+                     tuple(sorted(forms.items())))
 
     def without(self, ext: str) -> Model:
         return Model(tuple(e for e in self.extensions if e != ext),
                      tuple((n, o) for n, o in self.orders if n != ext),
-                     tuple(e for e in self.per_run if e != ext))
+                     tuple(e for e in self.per_run if e != ext),
+                     tuple((n, f) for n, f in self.forms if n != ext))
 
 
 def _order(model: Model, effect: Effect) -> dict[str, Any]:
@@ -124,6 +135,11 @@ def _order(model: Model, effect: Effect) -> dict[str, Any]:
     return out
 
 
+def _form(model: Model, effect: Effect) -> dict[str, str]:
+    """``form=`` for an effect with several forms of its law (else nothing to pass)."""
+    return {"form": model.form_of(effect.name)} if len(effect.forms) > 1 else {}
+
+
 class ReferenceFriction:
     """Friction shape of the nominal fit, for the terms that scale the friction torque
     (ripple, thermal power): fixed, so that those terms stay linear, and those of them that
@@ -134,7 +150,7 @@ class ReferenceFriction:
         S = stribeck_decay(obs.omega_l, v["omega_sl"], v["delta_sl"])
         self.level = v["T_cl"] + (v["T_sl"] - v["T_cl"]) * S  # Coulomb-Stribeck level [N m]
         self.power = self.level * np.abs(obs.omega_l) + v["b_l"] * obs.omega_l**2  # [W]
-        self.T_sl = v["T_sl"]
+        self.T_sl, self.T_cl = v["T_sl"], v["T_cl"]
         self.dS_dlog_omega = ((v["T_sl"] - v["T_cl"]) * S * v["delta_sl"]
                               * np.abs(obs.omega_l / v["omega_sl"]) ** v["delta_sl"])
         self._columns: dict[str, Any] = {}
@@ -160,14 +176,17 @@ def design(obs: Observations, model: Model, nl: Mapping[str, float], ref: Refere
     effects = effects_of(model)
     v_lag = obs.omega_l
     for effect in effects:
-        v_lag = effect.stribeck_velocity(obs, nl, v_lag)
-    stribeck = lo.direction * lo.integral(stribeck_decay(v_lag, om, de))
+        v_lag = effect.stribeck_velocity(obs, nl, v_lag, **_form(model, effect))
+    S = stribeck_decay(v_lag, om, de)
+    for effect in effects:
+        S = effect.stribeck_factor(obs, nl, S, ref, **_form(model, effect))
+    stribeck = lo.direction * lo.integral(S)
     cols["lower"]["T_sl"] = stribeck
     cols["lower"]["T_cl"] = lo.fixed["T_cl"] - stribeck
-    # At break-away the static level is T_cl + (T_sl - T_cl) S(v_lag): T_static carries T_sl
-    # itself, so these columns are (S - 1) (0 without memory: the lag has decayed during the
-    # stick).
-    at_break = stribeck_decay(v_lag[obs.breakaway_sample], om, de) - 1.0
+    # At break-away the static level is T_cl + (T_sl - T_cl) S: T_static carries T_sl itself,
+    # so these columns are (S - 1) (0 without memory: the lag has decayed during the stick; a
+    # LuGre-type state starts from 1 at every break-away).
+    at_break = S[obs.breakaway_sample] - 1.0
     cols["breakaway"]["T_sl"] = at_break
     cols["breakaway"]["T_cl"] = -at_break
     if CURVE in ext:

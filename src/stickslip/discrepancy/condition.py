@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from ..effects import REGISTRY
 from ..experiment import ConditionExperiment, read_table
 from ..logs import Condition
 from ..model import UNITS, Parameters
@@ -111,14 +112,17 @@ def _sentence(verdict: list[str], d: Diagnosis, ext: Mapping[str, Mapping[str, f
         return ("The model misses something that none of the candidate causes explains: "
                 f"generic terms cut the held-out error by {_percent(g.gain)} ({g.signature_note}"
                 f", p = {g.p_value:.2g}); the nominal model is kept.")
+    gains = [t for t in d.tests if t.significant and t.candidate in verdict]
+    forms = {t.candidate: t.form for t in gains}
     parts = []
     for name in verdict:
         p = ext.get(name, {})
         detail = ", ".join(f"{k} = {v:.3g} +- {p.get(k + '_se', float('nan')):.2g}"
                            for k, v in p.items() if not k.endswith("_se")
                            and k + "_se" in p)
-        parts.append(f"{DESCRIPTIONS[name]} ({detail})" if detail else DESCRIPTIONS[name])
-    gains = [t for t in d.tests if t.significant and t.candidate in verdict]
+        form = REGISTRY[name].form_description(forms[name]) if forms.get(name) else ""
+        what = f"{DESCRIPTIONS[name]}, as {form}" if form else DESCRIPTIONS[name]
+        parts.append(f"{what} ({detail})" if detail else what)
     text = ("The model misses " + "; and ".join(parts) + ". Adding it cuts the held-out "
             "equation error by " + " and ".join(_percent(t.gain) for t in gains)
             + " (median over runs).")

@@ -39,13 +39,18 @@ FloatArray = npt.NDArray[np.float64]
 
 @dataclass(frozen=True)
 class SimulationModel:
-    """A fitted model ready to simulate: parameters, lower-disc law, and for thermal drift the
-    changes per unit heat and each run's mean heat (``run id -> Theta``)."""
+    """A fitted model ready to simulate: parameters, lower-disc law, for thermal drift the
+    changes per unit heat and each run's mean heat (``run id -> Theta``), the law's fields a
+    run has of its own (``run id -> fields``: a ripple's phase per run) and, for friction that
+    depends on the angle, the lower disc's angle at each run's start on the fit's scale
+    (``run id -> [rad]``)."""
 
     params: Parameters
     lower: StribeckViscous | ExtendedStribeck
     thermal: Mapping[str, float] | None = None  # d_ and d2_ b_l, T_cl, log_omega_sl
     heat_of_run: Mapping[str, float] = field(default_factory=dict)
+    fields_of_run: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    start_angle_of_run: Mapping[str, float] = field(default_factory=dict)
 
     def law_at(self, heat: float) -> StribeckViscous | ExtendedStribeck:
         """The lower law at a heat level (thermal drift: the friction of that oil state)."""
@@ -61,7 +66,8 @@ class SimulationModel:
                        omega_sl=self.lower.omega_sl * math.exp(change("log_omega_sl")))
 
     def law_of_run(self, run: str) -> StribeckViscous | ExtendedStribeck:
-        return self.law_at(self.heat_of_run.get(run, 1.0))
+        law = self.law_at(self.heat_of_run.get(run, 1.0))
+        return replace(law, **self.fields_of_run[run]) if run in self.fields_of_run else law
 
     def steady_law(self) -> StribeckViscous | ExtendedStribeck:
         """The law at the steady-state runs' mean heat (the diagram's oil state)."""
@@ -96,17 +102,21 @@ def simulation_model(fitter: Fitter, fit: Fit, base: Parameters,
         lower = ExtendedStribeck.from_law(law, **kw) if kw else law
     except ValueError as err:
         raise ValueError(f"the {fit.model.name} fit is not a valid model: {err}") from None
+    obs = fitter.obs
+    ids = [r.run for r in obs.runs]
+    own = {ids[k]: f for e in effects for k, f in e.law_fields_of_runs(fit).items()}
+    # Where friction depends on the angle, each run starts where its logged angle did.
+    start = ({ids[k]: float(obs.theta_l[obs.first[k]]) for k in range(obs.n_runs)}
+             if getattr(lower, "ripple", 0.0) > 0.0 else {})
     # A drift with the oil's heat is a law per heat level, not a field of the law.
     drift = next((e for e in effects if e.drift_fields), None)
     if drift is None or fitter.ref is None:
-        return SimulationModel(params, lower)
-    obs = fitter.obs
+        return SimulationModel(params, lower, fields_of_run=own, start_angle_of_run=start)
     heat = obs.heat(fitter.ref.power, p[drift.name][drift.drift_tau])
-    ids = [r.run for r in obs.runs]
     heat_of_run = {ids[k]: float(np.mean(heat[obs.run_of_sample == k]))
                    for k in range(obs.n_runs) if not steady_runs or ids[k] in steady_runs}
     thermal = {n: p[drift.name][n] for n in drift.drift_fields if n in p[drift.name]}
-    model = SimulationModel(params, lower, thermal, heat_of_run)
+    model = SimulationModel(params, lower, thermal, heat_of_run, own, start)
     for run, h in [*heat_of_run.items(), ("steady mean", None)]:
         law = model.steady_law() if h is None else model.law_at(h)
         try:  # the checks of a parameter set, on the friction of that oil state
@@ -138,8 +148,9 @@ def simulate_runs(model: SimulationModel, condition: Condition) -> Condition:
         t = np.asarray(run.t, float) - float(run.t[0])
         schedule = VoltageSchedule.steps(t, np.asarray(run.u, float))
         # A run starts after a pause at rest: no lag left, the dwell grown to its limit.
-        z0 = (0.0, float(getattr(law, "dwell_gain", 0.0)), 0.0) if law.n_states else ()
-        res = simulate(model.params, schedule, t, lower=law, initial=State(z_l=z0))
+        z0 = law.after_pause() if law.n_states else ()
+        res = simulate(model.params, schedule, t, lower=law,
+                       initial=State(theta_u=model.start_angle_of_run.get(run.run, 0.0), z_l=z0))
         runs.append(replace(run, theta_l=quantise(res.theta_l, q_l, phase=0.5),
                             theta_u=quantise(res.theta_u, q_u, phase=0.5)))
     return Condition(condition.info, tuple(runs))

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 
+import numba
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
@@ -232,6 +233,21 @@ class Observations:
             out[i0:i1] = lfilter([0.5 * (1 - e), 0.5 * (1 - e)], [1.0, -e], signal[i0:i1])
         return out
 
+    @functools.cached_property
+    def restarts(self) -> npt.NDArray[np.bool_]:
+        """The samples at which a friction state starts afresh: each run's first (runs start
+        at rest) and each break-away's last sample at rest."""
+        out = np.zeros(self.t.size, bool)
+        out[self.first] = True
+        out[self.breakaway_sample] = True
+        return out
+
+    def relax(self, target: FloatArray, rate: FloatArray, restarts: npt.NDArray[np.bool_]
+              ) -> FloatArray:
+        """``dx/dt = rate (target - x)`` per sample (``rate`` [1/s] varying in time: a lag over
+        a slip angle), from ``x = 0`` at each of ``restarts``."""
+        return _relax(target, rate, self.dt, restarts)
+
     def heat(self, power: FloatArray, tau: float) -> FloatArray:
         """The friction power low-passed with time constant ``tau`` over the condition's clock
         (cooling over the pauses), normalised to mean 1."""
@@ -249,6 +265,22 @@ class Observations:
             state = float(seg[-1])
         mean = float(np.mean(out))
         return out / mean if mean > 0 else out
+
+
+@numba.njit(cache=True)
+def _relax(target, rate, dt, restarts):
+    """:meth:`Observations.relax`: exact for a rate and target linear over each interval's
+    trapezoid (their means), so unconditionally stable at any ``rate dt``."""
+    out = np.empty_like(target)
+    x = 0.0
+    for n in range(target.size):
+        if restarts[n]:
+            x = 0.0
+        out[n] = x
+        if n + 1 < target.size:
+            e = math.exp(-0.5 * (rate[n] + rate[n + 1]) * dt[n])
+            x = e * x + (1.0 - e) * 0.5 * (target[n] + target[n + 1])
+    return out
 
 
 def observations(condition: Condition, k_m: float, settings: DiscrepancySettings | None = None

@@ -36,6 +36,8 @@ def _estimates(documents: Mapping[str, Mapping[str, Any]], effect: str, name: st
         if effect not in doc.get("verdict", []):
             continue
         ext = (doc.get("extension") or {}).get(effect, {})
+        if name not in ext:  # (the cause named in another form of its law)
+            continue
         value, se = ext.get(name), ext.get(f"{name}_se")
         if value is None or se is None or not (math.isfinite(se) and se > 0.0):
             left_out.append(condition)

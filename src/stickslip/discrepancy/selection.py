@@ -41,10 +41,11 @@ class Test:
     held_out: FloatArray
     order: int = 1  # of the candidate's form (harmonics): the one the held-out gain chose
     per_run: bool = False  # its coefficients fitted once per run (the form it chose)
+    form: str = ""  # of its law, where it has several (the one the held-out gain chose)
 
     def to_dict(self, alpha: float, min_gain: float) -> dict[str, Any]:
         return {"candidate": self.candidate, "against": self.base, "order": self.order,
-                "per_run": self.per_run,
+                "per_run": self.per_run, "form": self.form,
                 "statistic": {"held_out_gain": self.gain, "wilcoxon_p": self.p_value},
                 "threshold": {"held_out_gain": min_gain, "wilcoxon_p": alpha},
                 "signature": self.signature, "signature_note": self.signature_note,
@@ -66,43 +67,45 @@ def _held_out_test(base_held: FloatArray, held: FloatArray) -> tuple[float, floa
 
 
 def _fit_order(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
-               settings: DiscrepancySettings) -> tuple[int, bool, Fit, FloatArray]:
-    """The candidate's order, form, fit and held-out sums. In each of its forms
-    (:meth:`stickslip.effects.Effect.per_run_forms`: coefficients once for every run or once
-    per run) the order the held-out gain supports: each higher order
-    (:attr:`stickslip.effects.Effect.orders`) only if its held-out gain over the order below
-    exceeds ``min_gain``; of the forms, the one of the larger held-out gain over the base.
-    Gains are the test's own statistic in the candidate's blocks, a median over test units: a
-    sum of squares would be decided by the few units no model predicts (a condition's only
-    run in one direction, whose break-aways dwarf the rest)."""
+               settings: DiscrepancySettings) -> tuple[int, bool, str, Fit, FloatArray]:
+    """The candidate's order, form, fit and held-out sums. In each of its forms (of its law,
+    :attr:`stickslip.effects.Effect.forms`, and :meth:`stickslip.effects.Effect.per_run_forms`:
+    coefficients once for every run or once per run) the order the held-out gain supports:
+    each higher order (:attr:`stickslip.effects.Effect.orders`) only if its held-out gain over
+    the order below exceeds ``min_gain``; of the forms, the one of the larger held-out gain
+    over the base. Gains are the test's own statistic in the candidate's blocks, a median over
+    test units: a sum of squares would be decided by the few units no model predicts (a
+    condition's only run in one direction, whose break-aways dwarf the rest)."""
     effect = REGISTRY.get(candidate)
     orders = effect.orders if effect else (1,)
-    forms = effect.per_run_forms(fitter.obs) if effect else (False,)
+    per_run_forms = effect.per_run_forms(fitter.obs) if effect else (False,)
+    law_forms = effect.forms if effect else ("",)
     cols = [BLOCKS.index(b) for b in ACTS_IN[candidate]]
 
-    def attempt(order: int, per_run: bool) -> tuple[int, bool, Fit, FloatArray]:
-        model = base.with_(candidate, order, per_run)
+    def attempt(order: int, per_run: bool, form: str) -> tuple[int, bool, str, Fit, FloatArray]:
+        model = base.with_(candidate, order, per_run, form)
         fit = fitter.fit(model, covariance=candidate != "generic")
-        return order, per_run, fit, fitter.cross_validate(model, settings.folds, fit.nl)
+        return order, per_run, form, fit, fitter.cross_validate(model, settings.folds, fit.nl)
 
-    def gain(over: FloatArray, c: tuple[int, bool, Fit, FloatArray]) -> float:
-        return _held_out_test(over[:, cols].sum(axis=1), c[3][:, cols].sum(axis=1))[0]
+    def gain(over: FloatArray, c: tuple[int, bool, str, Fit, FloatArray]) -> float:
+        return _held_out_test(over[:, cols].sum(axis=1), c[4][:, cols].sum(axis=1))[0]
 
-    def supported(per_run: bool) -> tuple[int, bool, Fit, FloatArray]:
-        chosen = attempt(orders[0], per_run)
+    def supported(per_run: bool, form: str) -> tuple[int, bool, str, Fit, FloatArray]:
+        chosen = attempt(orders[0], per_run, form)
         for order in orders[1:]:
-            higher = attempt(order, per_run)
-            if not gain(chosen[3], higher) > settings.min_gain:
+            higher = attempt(order, per_run, form)
+            if not gain(chosen[4], higher) > settings.min_gain:
                 break
             chosen = higher
         return chosen
 
-    return max((supported(f) for f in forms), key=functools.partial(gain, base_held))
+    return max((supported(p, f) for f in law_forms for p in per_run_forms),
+               key=functools.partial(gain, base_held))
 
 
 def _compare(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
              settings: DiscrepancySettings) -> Test:
-    order, per_run, fit, held = _fit_order(fitter, base, base_held, candidate, settings)
+    order, per_run, form, fit, held = _fit_order(fitter, base, base_held, candidate, settings)
     if candidate == "generic":
         # Structure anywhere: each block tested on its own, at alpha / 3.
         tests = [_held_out_test(base_held[:, k], held[:, k]) for k in range(len(BLOCKS))]
@@ -120,11 +123,11 @@ def _compare(fitter: Fitter, base: Model, base_held: FloatArray, candidate: str,
         else:  # the physics it must show besides a held-out gain (fit: base + candidate)
             sig_ok, note = REGISTRY[candidate].signature(fitter, fit)
     significant = p < settings.alpha and gain > settings.min_gain and sig_ok
-    log.info("%s (order %d%s) vs %s: held-out gain %.4f, Wilcoxon p %.2e, signature %s -> %s",
-             candidate, order, ", per run" if per_run else "", base.name, gain, p, sig_ok,
-             "significant" if significant else "not significant")
+    log.info("%s (order %d%s%s) vs %s: held-out gain %.4f, Wilcoxon p %.2e, signature %s -> %s",
+             candidate, order, f", {form}" if form else "", ", per run" if per_run else "",
+             base.name, gain, p, sig_ok, "significant" if significant else "not significant")
     return Test(candidate, base.name, gain, p, sig_ok, note, significant, fit, held, order,
-                per_run)
+                per_run, form)
 
 
 @dataclass

@@ -24,6 +24,12 @@ An effect declares, in the spirit of the docstring of scipy's ``OdeSolver``:
 ``orders``              the orders of its form the diagnosis tries (harmonics of the angle),
                         the one of the smallest held-out error kept; an effect with more than
                         one takes ``order=`` in :meth:`add_columns` and :meth:`constraints`
+``forms``               the forms of its law the diagnosis tries (names, e.g. a friction
+                        memory's time ``lag`` and LuGre-type ``slip``), the one of the larger
+                        held-out gain kept; an effect with more than one takes ``form=`` in
+                        :meth:`stribeck_velocity` and :meth:`stribeck_factor`, reads it from
+                        a fit's model (``fit.model.form_of(name)``), and its nonlinear
+                        parameter is :meth:`nonlinear_of` the form
 ``per_run_forms``       whether its coefficients are fitted once for every run and/or once per
                         run (:meth:`per_run_forms`: a quantity the logs do not fix from run to
                         run, such as the angle's zero); the form of the smaller held-out error
@@ -33,12 +39,15 @@ An effect declares, in the spirit of the docstring of scipy's ``OdeSolver``:
 ``shared``              its extension's parameters that should be the same in every
                         condition of the rig, tested across conditions
 :meth:`stribeck_velocity`  the velocity the Stribeck part sees (default: ``omega_l``)
+:meth:`stribeck_factor` the Stribeck factor the slip equations see (default: that of the
+                        velocity), a state of the friction in a law with one
 :meth:`add_columns`     its design columns per block of equations
 :meth:`constraints`     what keeps a fitted extension physically valid (linear inequalities)
 :meth:`signature`       the physics it must show besides a held-out gain
 :meth:`extension`       its fitted extension (parameters with standard errors)
 :meth:`law_fields_of`   how that extension becomes :class:`~stickslip.model.ExtendedStribeck`
-                        fields; :meth:`parameter_fields_of`, :class:`~stickslip.model.Parameters`
+                        fields (:meth:`law_fields_of_runs`: those a run has of its own);
+                        :meth:`parameter_fields_of`, :class:`~stickslip.model.Parameters`
                         fields
 
 Nothing here imports the discrepancy stage: the methods receive its objects (observations,
@@ -124,6 +133,8 @@ class Effect:
     own_units: ClassVar[tuple[str, ...]] = ()
     #: The orders of its form the diagnosis tries (module docstring).
     orders: ClassVar[tuple[int, ...]] = (1,)
+    #: The forms of its law the diagnosis tries (module docstring); ``("",)``: one.
+    forms: ClassVar[tuple[str, ...]] = ("",)
     #: For a drift with the oil's heat: the extension's changes per unit heat that the
     #: simulated law takes at each heat level, and the extension's heat time constant.
     drift_fields: ClassVar[tuple[str, ...]] = ()
@@ -146,6 +157,19 @@ class Effect:
         in the runs of its own and cross-fitted within a held-out run). Default: once."""
         return (False,)
 
+    def strength_of(self, form: str = "") -> tuple[str, str]:
+        """What the virtual set-up's ``strength`` means in ``form``, and its unit (default:
+        :attr:`strength`)."""
+        return self.strength
+
+    def form_description(self, form: str = "") -> str:
+        """Plain words for ``form`` of its law, for the report ("" where it has one form)."""
+        return ""
+
+    def nonlinear_of(self, form: str = "") -> NonlinearParameter | None:
+        """Its nonlinear parameter in ``form`` (default: :attr:`nonlinear`)."""
+        return self.nonlinear
+
     def motor_lag(self, strength: float) -> float:
         """Time constant [s] of a first-order lag of the motor torque (0: none)."""
         return 0.0
@@ -154,6 +178,12 @@ class Effect:
     def stribeck_velocity(self, obs: Any, nl: Mapping[str, float], v: FloatArray) -> FloatArray:
         """The velocity the Stribeck part sees, given ``v`` (default: unchanged)."""
         return v
+
+    def stribeck_factor(self, obs: Any, nl: Mapping[str, float], S: FloatArray, ref: Any
+                        ) -> FloatArray:
+        """The Stribeck factor the slip equations see per sample, given ``S`` (that of the
+        velocity the Stribeck part sees; default: unchanged)."""
+        return S
 
     def add_columns(self, cols: dict[str, dict[str, FloatArray]], obs: Any,
                     nl: Mapping[str, float], ref: Any) -> None:
@@ -176,6 +206,11 @@ class Effect:
 
     def law_fields_of(self, extension: Mapping[str, float]) -> dict[str, float]:
         """The :class:`~stickslip.model.ExtendedStribeck` fields of a fitted extension."""
+        return {}
+
+    def law_fields_of_runs(self, fit: Any) -> dict[int, dict[str, float]]:
+        """Per run (its index in the condition) the law's fields that the run has of its own
+        (in a per-run form: a ripple's phase), over :meth:`law_fields_of`'s; default none."""
         return {}
 
     def parameter_fields_of(self, values: Mapping[str, float]) -> dict[str, float]:

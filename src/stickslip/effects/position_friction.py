@@ -109,8 +109,9 @@ class PositionFriction(Effect):
     def extension(self, fit: Any) -> dict[str, float]:
         """The largest harmonic: ``ripple`` (standard error), ``ripple_phase`` and
         ``ripple_order``; ``harmonics``: how many were fitted (``fit.names``). In the per-run
-        form (``phase_per_run`` 1) the ripple is the mean over ``runs_with_phase`` runs of each
-        run's amplitude, its standard error from their spread, and no phase: the runs' phases
+        form (``phase_per_run`` 1) the ripple is the root of the mean over ``runs_with_phase``
+        runs of each run's squared amplitude less its coefficients' variance (unbiased), its
+        standard error from their spread, and no phase: the runs' phases
         refer to zeros of their own, none of them the disc's (the simulated law takes 0)."""
         fitted = {n.partition(PER_RUN_SEPARATOR)[0] for n in fit.names}
         harmonics = max(1, sum(_names(h)[0] in fitted for h in self.orders))
@@ -119,12 +120,20 @@ class PositionFriction(Effect):
         for h in range(1, harmonics + 1):
             ca, cb = _names(h)
             if runs:
-                amps = np.array([math.hypot(fit.value(per_run_name(ca, k)),
-                                            fit.value(per_run_name(cb, k))) for k in runs])
-                amps = amps[amps > 0]  # (a run outside this fit keeps exact zeros)
-                if not amps.size:
+                names = [(per_run_name(ca, k), per_run_name(cb, k)) for k in runs]
+                power = np.array([fit.value(a) ** 2 + fit.value(b) ** 2 for a, b in names])
+                noise = np.array([fit.standard_error(a) ** 2 + fit.standard_error(b) ** 2
+                                  for a, b in names])
+                fitted_here = power > 0  # (a run outside this fit keeps exact zeros)
+                if not fitted_here.any():
                     continue
-                amp, phase = float(np.mean(amps)), 0.0  # (not reported: see above)
+                # A run's squared amplitude carries its coefficients' noise in quadrature:
+                # taken off, so that a weak ripple on short runs does not read high.
+                if np.all(np.isfinite(noise[fitted_here])):
+                    power = power - noise
+                amps = np.sqrt(np.maximum(power[fitted_here], 0.0))
+                amp = math.sqrt(max(float(np.mean(power[fitted_here])), 0.0))
+                phase = 0.0  # (not reported: see above)
                 se = float(np.std(amps, ddof=1) / math.sqrt(amps.size)) if amps.size > 1 \
                     else float("nan")
             else:
@@ -152,6 +161,12 @@ class PositionFriction(Effect):
     def law_fields_of(self, extension: Mapping[str, float]) -> dict[str, float]:
         return {"ripple": extension["ripple"], "ripple_phase": extension.get("ripple_phase", 0.0),
                 "ripple_order": extension.get("ripple_order", 1.0)}
+
+    def law_fields_of_runs(self, fit: Any) -> dict[int, dict[str, float]]:
+        """In the per-run form each run's own phase of the largest harmonic (the simulated
+        law takes the runs' mean amplitude)."""
+        h = int(self.extension(fit)["ripple_order"])
+        return {k: {"ripple_phase": h * offset} for k, offset in self.angle_offsets(fit).items()}
 
 
 def _turning_runs(obs: Any, ref: Any = None) -> list[int]:

@@ -57,7 +57,9 @@ def plot_evidence(document: Mapping[str, Any], evidence: pd.DataFrame):
             ax0.plot(-grid, -law.T_c(grid), color=COLORS["model"])
             x_label, ylabel = r"lower-disc velocity $\omega_l$", axis_label(
                 "friction torque $T_{fl}$", "N m")
-            x_unit, title = "rad/s", "(a) friction-velocity loops"
+            form = document.get("candidates", {}).get(name, {}).get("form", "")
+            x_unit, title = "rad/s", "(a) friction-velocity loops" + (
+                " (memory over the slip angle)" if form == "slip" else "")
         elif name == "position_friction":
             ax0.plot(lo.theta_l, r, color=COLORS["lower"], **dot)
             lined_up = document.get("candidates", {}).get(name, {}).get("per_run", False)

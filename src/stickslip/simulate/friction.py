@@ -9,8 +9,9 @@ law's field: ``ACV_*`` for :class:`~stickslip.model.AsymmetricCoulombViscous` (e
 slots together, and the cache guard of :mod:`.jit` recompiles). The formulas are tested equal
 to the model's vectorised ones (``tests/test_simulate.py``). A law's internal states are
 ``y[z0:z0 + nz]``; for ``ExtendedStribeck`` ``y[z0 + ES_STATE_V_F]`` (the lagged
-velocity), ``y[z0 + ES_STATE_Z_D]`` (the dwell-time stiction) and ``y[z0 + ES_STATE_D_THETA]``
-(the temperature rise).
+velocity), ``y[z0 + ES_STATE_Z_D]`` (the dwell-time stiction), ``y[z0 + ES_STATE_D_THETA]``
+(the temperature rise) and ``y[z0 + ES_STATE_M_S]`` (a LuGre-type memory of the Stribeck
+factor, set to 0 at each break-away by :func:`breakaway_reset`).
 
 Adding a friction law: a class in :mod:`stickslip.model` with a new ``kernel_kind``; here its
 slot constants and a branch in :func:`slip_torque`, :func:`static_limits` and
@@ -61,6 +62,7 @@ ES_RIPPLE = _ES["ripple"]
 ES_RIPPLE_PHASE = _ES["ripple_phase"]
 ES_RIPPLE_ORDER = _ES["ripple_order"]
 ES_MEMORY_TAU = _ES["memory_tau"]
+ES_MEMORY_SLIP = _ES["memory_slip"]
 ES_DWELL_GAIN = _ES["dwell_gain"]
 ES_DWELL_TAU = _ES["dwell_tau"]
 ES_DWELL_RESET_TAU = _ES["dwell_reset_tau"]
@@ -68,8 +70,8 @@ ES_THERMAL_BETA = _ES["thermal_beta"]
 ES_THERMAL_C = _ES["thermal_C"]
 ES_THERMAL_H = _ES["thermal_h"]
 ES_B_Q = _ES["b_q"]
-#: ExtendedStribeck's internal states, ``z = [v_f, z_d, dTheta]``.
-ES_STATE_V_F, ES_STATE_Z_D, ES_STATE_D_THETA = 0, 1, 2
+#: ExtendedStribeck's internal states, ``z = [v_f, z_d, dTheta, m_s]``.
+ES_STATE_V_F, ES_STATE_Z_D, ES_STATE_D_THETA, ES_STATE_M_S = 0, 1, 2, 3
 
 
 @kernel_inline
@@ -101,12 +103,29 @@ def extended_parts(fp, disc, omega, theta, y, z0):
     g = 1.0 + fp[disc, ES_RIPPLE] * math.cos(fp[disc, ES_RIPPLE_ORDER] * theta
                                              + fp[disc, ES_RIPPLE_PHASE])
     visc = math.exp(-fp[disc, ES_THERMAL_BETA] * y[z0 + ES_STATE_D_THETA])
-    v = y[z0 + ES_STATE_V_F] if fp[disc, ES_MEMORY_TAU] > 0.0 else omega
-    x = abs(v) / (fp[disc, ES_OMEGA_SL] / visc)
-    decay = math.exp(-math.exp(fp[disc, ES_DELTA_SL] * math.log(x))) if x > 0.0 else 1.0
+    if fp[disc, ES_MEMORY_SLIP] > 0.0:
+        decay = 1.0 + y[z0 + ES_STATE_M_S]
+    else:
+        v = y[z0 + ES_STATE_V_F] if fp[disc, ES_MEMORY_TAU] > 0.0 else omega
+        decay = stribeck_factor(fp, disc, v, visc)
     z_d = y[z0 + ES_STATE_Z_D]
     level = fp[disc, ES_T_CL] + (fp[disc, ES_T_SL] + z_d - fp[disc, ES_T_CL]) * decay
     return g, level, fp[disc, ES_B_L] * visc
+
+
+@kernel_inline
+def stribeck_factor(fp, disc, v, visc):
+    """``exp(-|v / omega_sl'|^delta_sl)`` of ``ExtendedStribeck`` (``omega_sl' = omega_sl /
+    visc``)."""
+    x = abs(v) / (fp[disc, ES_OMEGA_SL] / visc)
+    return math.exp(-math.exp(fp[disc, ES_DELTA_SL] * math.log(x))) if x > 0.0 else 1.0
+
+
+@kernel_inline
+def breakaway_reset(kind, fp, disc, y, z0):
+    """At a break-away: a LuGre-type memory starts from the static level (``m_s = 0``)."""
+    if kind == KIND_EXTENDED_STRIBECK and fp[disc, ES_MEMORY_SLIP] > 0.0:
+        y[z0 + ES_STATE_M_S] = 0.0
 
 
 @kernel_inline
@@ -119,6 +138,8 @@ def static_limits(kind, fp, disc, theta, y, z0):
         return -fp[disc, SV_T_SL], fp[disc, SV_T_SL]
     if kind == KIND_EXTENDED_STRIBECK:
         g, level, _ = extended_parts(fp, disc, 0.0, theta, y, z0)
+        if fp[disc, ES_MEMORY_SLIP] > 0.0:  # a LuGre-type state breaks away from the static
+            level = fp[disc, ES_T_SL] + y[z0 + ES_STATE_Z_D]  # level, whatever m_s is now
         return -g * level, g * level
     return np.nan, np.nan
 
@@ -137,6 +158,15 @@ def state_derivative(kind, fp, disc, omega, mode, theta, y, z0, nz, out, row):
             out[row, z_d] = -y[z_d] / fp[disc, ES_DWELL_RESET_TAU]
             power = slip_torque(kind, fp, disc, omega, mode, theta, y, z0) * omega
         out[row, d_theta] = (power - fp[disc, ES_THERMAL_H] * y[d_theta]) / fp[disc, ES_THERMAL_C]
+        m_s = z0 + ES_STATE_M_S
+        out[row, m_s] = 0.0
+        slip = fp[disc, ES_MEMORY_SLIP]
+        if slip > 0.0 and mode != 0:
+            visc = math.exp(-fp[disc, ES_THERMAL_BETA] * y[d_theta])
+            decay = stribeck_factor(fp, disc, omega, visc)
+            steady = fp[disc, ES_T_CL] + (fp[disc, ES_T_SL] + y[z_d] - fp[disc, ES_T_CL]) * decay
+            out[row, m_s] = (fp[disc, ES_T_SL] / slip * abs(omega) / steady
+                             * (decay - 1.0 - y[m_s]))
         return
     for i in range(nz):
         out[row, z0 + i] = 0.0

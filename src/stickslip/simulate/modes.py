@@ -13,6 +13,9 @@ voltage, and it is resolved here from the required static torque ``T_req``
 - at a voltage step the sticking discs' required torques jump: each breaks away if its
   ``T_req`` now lies outside the interval (:func:`switches_at_voltage_step`).
 
+At every break-away a law's states may restart (:func:`.friction.breakaway_reset`: a
+LuGre-type memory from the static level).
+
 A disc whose mode is held (``Events.switching[disc] = 0``) has no switch events. Every switch
 is appended to the run's :class:`.layout.SwitchLog`.
 """
@@ -20,8 +23,9 @@ is appended to the run's :class:`.layout.SwitchLog`.
 from __future__ import annotations
 
 from .dynamics import disc_static_limits, required_torque
+from .friction import breakaway_reset
 from .jit import kernel_inline
-from .layout import OMEGA_U
+from .layout import LAW_KIND, LAW_Z_OFFSET, OMEGA_U
 
 
 @kernel_inline
@@ -49,6 +53,7 @@ def mode_after_event(model, disc, old, y, u):
     # Break-away: the required torque left the static interval on one side.
     lo, hi = disc_static_limits(laws, params, disc, y)
     T_req = required_torque(params, disc, y, u)
+    breakaway_reset(laws[disc, LAW_KIND], params, disc, y, laws[disc, LAW_Z_OFFSET])
     return 1 if T_req - hi >= lo - T_req else -1
 
 
@@ -73,6 +78,8 @@ def switches_at_voltage_step(model, events, y, u, mode, log, n_sw, t):
         if mode[disc] == 0 and events.switching[disc] != 0:
             new = resolve_mode(model.laws, model.params, disc, y, u)
             if new != 0:
+                breakaway_reset(model.laws[disc, LAW_KIND], model.params, disc, y,
+                                model.laws[disc, LAW_Z_OFFSET])
                 n_sw = record_switch(log, n_sw, t, disc, 0, new)
                 if n_sw < 0:
                     return -1
