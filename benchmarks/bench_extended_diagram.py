@@ -1,12 +1,13 @@
 """Fold E of laws with friction states by path following, checked against simulation, and the
 quasi-static sweeps it replaces in the diagnosis (issue [diagnosis], item 5).
 
-For each parameter set and lower law with internal states (a friction memory, dwell-time
-stiction, both), the diagram is followed with the states among the unknowns of the return maps
-(``stickslip.continuation.bifurcation_diagram``, default settings). E is then checked by
-simulation: from the followed stable stick-slip orbit nearest below E (its section point with
-its states, ``section_state``), 300 s at ``E - delta`` must still stick-slip at the end and
-300 s at ``E + delta`` must not, for ``delta`` = 1e-3 V (the issue's accuracy) and 1e-4 V.
+For each parameter set and lower law with internal states (a friction memory as a time lag
+or a LuGre-type state, dwell-time stiction, both), the diagram is followed with the states
+among the unknowns of the return maps (``stickslip.continuation.bifurcation_diagram``, default
+settings). E is then checked by simulation: from the followed stable stick-slip orbit nearest
+below E (its section point with its states, ``section_state``), 300 s at ``E - delta`` must
+still stick-slip at the end and 300 s at ``E + delta`` must not, for ``delta`` = 1e-3 V (the
+issue's accuracy) and 1e-4 V.
 The sweep and bisection the diagnosis used before (``stickslip.discrepancy.sweep_diagram``,
 step 0.1 V, six bisections) is timed beside it, with its E's distance to the followed one.
 
@@ -36,7 +37,11 @@ LAWS = {"memory 0.05 s": {"memory_tau": 0.05}, "memory 0.15 s": {"memory_tau": 0
         "dwell 5 %": {"dwell_gain": 0.05, "dwell_tau": 1.0},
         "dwell 15 %": {"dwell_gain": 0.15, "dwell_tau": 1.0},
         "memory 0.15 s + dwell 10 %": {"memory_tau": 0.15, "dwell_gain": 0.10,
-                                       "dwell_tau": 1.0}}
+                                       "dwell_tau": 1.0},
+        # LuGre-type memory: E where the stick-slip family ends (its break-aways reset it)
+        "LuGre-type 0.05 rad": {"memory_slip": 0.05}, "LuGre-type 0.2 rad": {"memory_slip": 0.2},
+        "LuGre-type 0.2 rad + dwell 10 %": {"memory_slip": 0.2, "dwell_gain": 0.10,
+                                            "dwell_tau": 1.0}}
 
 
 def vibrates_at(params, u: float, start) -> bool:
@@ -71,6 +76,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--json", help="write the rows to this file")
     ap.add_argument("--no-sweeps", action="store_true", help="skip the old sweeps")
+    ap.add_argument("--laws", default="", help="only the laws whose name contains this")
     args = ap.parse_args()
     warm_up()
     rows = []
@@ -78,6 +84,8 @@ def main() -> None:
           f"{'follow [s]':>10s} {'sweep E':>9s} {'sweep-E':>8s} {'sweep [s]':>9s}")
     for set_name, base in SETS.items():
         for law_name, fields in LAWS.items():
+            if args.laws not in law_name:
+                continue
             law = ExtendedStribeck.from_law(base.lower_friction, **fields)
             params = base.with_lower_friction(law).replace(name=f"{set_name}: {law_name}")
             t0 = time.perf_counter()

@@ -253,12 +253,12 @@ def with_memory():
     return bifurcation_diagram(NOMINAL.with_lower_friction(law).replace(name="memory"))
 
 
-def _E_against_simulation(d, state: str, nominal) -> None:
+def _E_against_simulation(d, state: str, nominal, moved: float = 0.05) -> None:
     """Simulated from the followed stick-slip orbit nearest below, stick-slip persists 1e-3 V
-    below E and dies out 1e-3 V above it."""
+    below E and dies out 1e-3 V above it; the memory moves E by ``moved`` [V] at least."""
     E = d.points["E"]["u_c"]
     assert d.points["friction_states"] == [state] and f"section_{state}" in d.table
-    assert abs(E - nominal.points["E"]["u_c"]) > 0.05  # the memory moves E
+    assert abs(E - nominal.points["E"]["u_c"]) > moved
     t = d.table
     below = t[(t.orbit == ORBIT_STICK_SLIP) & t.stable & (t.stick_fraction > 0)
               & (t.u_c < E - 1e-3)]
@@ -277,12 +277,15 @@ def test_fold_E_of_a_law_with_memory_agrees_with_simulation_to_1e_3_V(with_memor
 
 def test_E_of_a_lugre_type_memory_agrees_with_simulation_to_1e_3_V(nominal):
     """Its break-aways restart the state from the static level, so its stick-slip family
-    ends where the landing grazes (no slip family carries on from there): that end, above
-    every fold, is E."""
-    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, memory_slip=0.3)
+    ends where the landing grazes (no slip family carries on from there): that end is E. The
+    slip orbits born at C, held through omega_l = 0 beyond their grazing, turn higher up:
+    a fold of no orbit of the system, marked virtual and neither D nor E."""
+    law = ExtendedStribeck.from_law(NOMINAL.lower_friction, memory_slip=0.05)
     d = bifurcation_diagram(NOMINAL.with_lower_friction(law).replace(name="lugre"))
-    assert d.points["E"]["u_c"] > max(f["u_c"] for f in d.points["folds"])
-    _E_against_simulation(d, "m_s", nominal)
+    E, folds = d.points["E"]["u_c"], d.points["folds"]
+    assert any(f["virtual"] and f["u_c"] > E for f in folds)
+    assert E > max(f["u_c"] for f in folds if not f["virtual"])
+    _E_against_simulation(d, "m_s", nominal, moved=0.01)
 
 
 def test_the_memory_changes_the_hopf_points_through_the_linearisation(with_memory, nominal):

@@ -232,7 +232,10 @@ def turning_points(paths: list[list[Segment]]) -> list[dict[str, Any]]:
     inside a segment (smooth fold, refined by Hermite interpolation).
 
     Each is ``{u_c [V], omega_max, omega_min [rad/s], period [s], kind ("max" or "min" of
-    u_c), type ("discontinuous fold" or "fold"), grazing, segments (before, after), point}``.
+    u_c), type ("discontinuous fold" or "fold"), grazing, virtual, segments (before, after),
+    point}``; ``virtual``: a smooth fold of slip orbits that reach ``omega_l <= 0`` (the lower
+    disc held in slip through 0, as the return map extends the slip family: not an orbit of
+    the system, where the disc would stick).
     """
     folds = []
     for path in paths:
@@ -253,7 +256,7 @@ def turning_points(paths: list[list[Segment]]) -> list[dict[str, Any]]:
                 after = sc if sc is not sb else sb
                 folds.append({"u_c": ub, "omega_max": pb.ret.omega_l[1], "omega_min": 0.0,
                               "period": pb.ret.period, "kind": kind,
-                              "type": "discontinuous fold", "grazing": True,
+                              "type": "discontinuous fold", "grazing": True, "virtual": False,
                               "segments": (before, after), "point": pb})
                 continue
             # Smooth fold between seq[k-1] and seq[k+1]: where t_U (u_c, the last unknown)
@@ -266,12 +269,13 @@ def turning_points(paths: list[list[Segment]]) -> list[dict[str, Any]]:
             s_star, u_star = _hermite_extremum(0.0, ds, y0[-1], y1[-1], p0.tangent[-1],
                                                p1.tangent[-1])
             f = s_star / ds if ds else 0.0
+            omega_min = p0.ret.omega_l[0] + f * (p1.ret.omega_l[0] - p0.ret.omega_l[0])
             folds.append({"u_c": u_star,
                           "omega_max": p0.ret.omega_l[1] + f * (p1.ret.omega_l[1]
                                                                 - p0.ret.omega_l[1]),
-                          "omega_min": max(p0.ret.omega_l[0] + f * (p1.ret.omega_l[0]
-                                                                    - p0.ret.omega_l[0]), 0.0),
+                          "omega_min": max(omega_min, 0.0),
                           "period": p0.ret.period + f * (p1.ret.period - p0.ret.period),
                           "kind": kind, "type": "fold", "grazing": False,
+                          "virtual": sb.kind == ORBIT_SLIP and omega_min <= 0.0,
                           "segments": (sb, sb), "point": pb})
     return folds

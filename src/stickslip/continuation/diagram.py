@@ -296,9 +296,13 @@ def _fold_entries(paths: list[list[Segment]]) -> list[dict[str, Any]]:
         desc = ("the periodic branch turns at a grazing orbit (it touches omega_l = 0 with "
                 "zero stick time); the Floquet multipliers jump across the unit circle"
                 if f["grazing"] else "a Floquet multiplier passes through +1")
+        if f["virtual"]:
+            desc += (" -- on slip orbits held through omega_l = 0, where the disc would "
+                     "stick: not an orbit of the system, neither D nor E")
         entries.append(_point_entry(f["u_c"], f["omega_max"], f["type"], desc,
                                     omega_max=f["omega_max"], omega_min=f["omega_min"],
-                                    period=f["period"], turn=f["kind"], branches=names))
+                                    period=f["period"], turn=f["kind"], branches=names,
+                                    virtual=f["virtual"]))
     return entries
 
 
@@ -310,7 +314,7 @@ def _points_D_E(fold_entries: list[dict[str, Any]], paths: list[list[Segment]],
     turns back down, or a law whose break-aways reset a friction state ends its stick-slip
     family at the grazing of its landing, where no slip family carries on), that branch's
     last orbit: where the stable vibrations end as far as the continuation knows."""
-    inside = [f for f in fold_entries if s.u_min < f["u_c"] < s.u_max]
+    inside = [f for f in fold_entries if s.u_min < f["u_c"] < s.u_max and not f["virtual"]]
     lows = [f for f in inside if f["turn"] == "min"]
     highs = [f for f in inside if f["turn"] == "max"]
     D = min(lows, key=lambda f: f["u_c"]) if lows else _absent(

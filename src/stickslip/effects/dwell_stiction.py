@@ -48,10 +48,18 @@ class DwellStiction(Effect):
         return [({"dwell_gain": 1.0}, 0.0)]
 
     def signature(self, fitter: Any, fit: Any) -> tuple[bool, str]:
+        """A growth that is positive, over a time constant inside its search range: one at
+        its short end grows at once, which sets the few shortest sticks apart from the rest
+        (a slow passage through an encoder count read as a stick, its "break-away" below the
+        static level), not a growth with the time stuck."""
         g, s = fit.value("dwell_gain"), fit.standard_error("dwell_gain")
-        ok = g > 2 * s
-        return ok, (f"static friction grows with stick time by {g:.3g} +- {s:.2g} N m "
-                    f"(> 0: {'yes' if ok else 'no'})")
+        tau = fit.value("log_tau_d")
+        lo_b, hi_b = self.nonlinear.bounds
+        grows, inside = g > 2 * s, 1.5 * lo_b < tau < hi_b / 1.5
+        return grows and inside, (
+            f"static friction grows with stick time by {g:.3g} +- {s:.2g} N m (> 0: "
+            f"{'yes' if grows else 'no'}) over {tau:.3g} s (inside its search range: "
+            f"{'yes' if inside else 'no'})")
 
     def extension(self, fit: Any) -> dict[str, float]:
         return {"dwell_gain": fit.value("dwell_gain"),
