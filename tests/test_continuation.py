@@ -279,12 +279,16 @@ def test_E_of_a_lugre_type_memory_agrees_with_simulation_to_1e_3_V(nominal):
     """Its break-aways restart the state from the static level, so its stick-slip family
     ends where the landing grazes (no slip family carries on from there): that end is E. The
     slip orbits born at C, held through omega_l = 0 beyond their grazing, turn higher up:
-    a fold of no orbit of the system, marked virtual and neither D nor E."""
+    a fold of no orbit of the system, marked virtual and neither D nor E. The family's lower
+    end, where it fails too, is D."""
     law = ExtendedStribeck.from_law(NOMINAL.lower_friction, memory_slip=0.05)
     d = bifurcation_diagram(NOMINAL.with_lower_friction(law).replace(name="lugre"))
     E, folds = d.points["E"]["u_c"], d.points["folds"]
     assert any(f["virtual"] and f["u_c"] > E for f in folds)
     assert E > max(f["u_c"] for f in folds if not f["virtual"])
+    # ... and at its lower end, where it fails too, D.
+    assert d.points["D"]["type"] == "end of the stable stick-slip branch"
+    assert d.points["D"]["u_c"] < min(f["u_c"] for f in folds if not f["virtual"])
     _E_against_simulation(d, "m_s", nominal, moved=0.01)
 
 

@@ -310,10 +310,11 @@ def _points_D_E(fold_entries: list[dict[str, Any]], paths: list[list[Segment]],
                 s: ContinuationSettings) -> tuple[dict[str, Any], dict[str, Any]]:
     """D: the lowest turning point where the branch turns back up (a minimum of u_c, where
     the orbits born at B meet the stick-slip orbits); E: the highest one turning back down --
-    or, where a stable stick-slip branch that could not be followed on reaches higher (none
-    turns back down, or a law whose break-aways reset a friction state ends its stick-slip
-    family at the grazing of its landing, where no slip family carries on), that branch's
-    last orbit: where the stable vibrations end as far as the continuation knows."""
+    or, where a stable stick-slip branch that could not be followed on reaches further (none
+    turns, or a law whose break-aways reset a friction state ends its stick-slip family at
+    the grazing of its landing, where no slip family carries on), that branch's end: where
+    the stable vibrations end as far as the continuation knows. Folds of virtual orbits are
+    neither."""
     inside = [f for f in fold_entries if s.u_min < f["u_c"] < s.u_max and not f["virtual"]]
     lows = [f for f in inside if f["turn"] == "min"]
     highs = [f for f in inside if f["turn"] == "max"]
@@ -326,14 +327,19 @@ def _points_D_E(fold_entries: list[dict[str, Any]], paths: list[list[Segment]],
     ends = [pnt for path in paths for seg in path if seg.kind == ORBIT_STICK_SLIP
             for pnt, why in ((seg.points[-1], seg.end), (seg.points[0], seg.start_reason))
             if why in ("failed", "stalled") and max_abs_multiplier(pnt) < 1.0]
+    def end_entry(q: BranchPoint) -> dict[str, Any]:
+        return _point_entry(
+            float(q.y[-1]), q.ret.omega_l[1], "end of the stable stick-slip branch",
+            "the continuation of the stable stick-slip orbits stops here (the return map "
+            "becomes nearly discontinuous); no fold was resolved", resolved=False,
+            omega_max=q.ret.omega_l[1], omega_min=0.0, period=q.ret.period)
+
     if ends:
-        last = max(ends, key=lambda q: q.y[-1])
+        last, first = max(ends, key=lambda q: q.y[-1]), min(ends, key=lambda q: q.y[-1])
         if not highs or last.y[-1] > E["u_c"]:
-            E = _point_entry(
-                float(last.y[-1]), last.ret.omega_l[1], "end of the stable stick-slip branch",
-                "the continuation of the stable stick-slip orbits stops here (the return map "
-                "becomes nearly discontinuous); no fold was resolved", resolved=False,
-                omega_max=last.ret.omega_l[1], omega_min=0.0, period=last.ret.period)
+            E = end_entry(last)
+        if not lows or first.y[-1] < D["u_c"]:
+            D = end_entry(first)
     return D, E
 
 
