@@ -111,8 +111,9 @@ class PositionFriction(Effect):
         ``ripple_order``; ``harmonics``: how many were fitted (``fit.names``). In the per-run
         form (``phase_per_run`` 1) the ripple is the root of the mean over ``runs_with_phase``
         runs of each run's squared amplitude less its coefficients' variance (unbiased), its
-        standard error from their spread, and no phase: the runs' phases
-        refer to zeros of their own, none of them the disc's (the simulated law takes 0)."""
+        standard error from their spread, and no phase: the runs' phases refer to zeros of
+        their own, none of them the disc's (each simulated run takes its own,
+        :meth:`law_fields_of_runs`)."""
         fitted = {n.partition(PER_RUN_SEPARATOR)[0] for n in fit.names}
         harmonics = max(1, sum(_names(h)[0] in fitted for h in self.orders))
         runs = sorted({k for n in fit.names if (k := run_of_name(n)) is not None})
